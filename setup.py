@@ -1,0 +1,8 @@
+"""catkin_python_setup() entry: the etasl_ros_control Python package lives in src/."""
+from setuptools import find_packages, setup
+from catkin_pkg.python_setup import generate_distutils_setup
+
+setup(**generate_distutils_setup(
+    packages=find_packages("src"),
+    package_dir={"": "src"},
+))

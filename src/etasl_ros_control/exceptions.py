@@ -1,0 +1,60 @@
+"""Exception hierarchy of the stack.
+
+Configuration errors raise; inside the real-time loop nothing raises: a
+failing controller goes ABORTED and a SMACH state returns ``'aborted'``.
+Messages name the bad value and the valid choices.
+"""
+from __future__ import annotations
+
+
+class EtaslError(Exception):
+    """Root of every error raised by etasl_ros_control."""
+
+
+class TaskDefinitionError(EtaslError):
+    """A task (file, constraint, monitor, group, input) is ill-defined."""
+
+
+class InputError(EtaslError):
+    """A value set on a task input was rejected (unknown name, type, NaN/inf)."""
+
+
+class FrameNotFound(EtaslError):
+    """A link/frame name is not in the robot model.
+
+    Attributes:
+        frame: the requested name.
+        valid: names that exist.
+    """
+
+    def __init__(self, frame: str, valid: list[str]):
+        self.frame = frame
+        self.valid = list(valid)
+        super().__init__(f"frame '{frame}' not found; valid frames: {', '.join(self.valid)}")
+
+
+class NoSolutionFound(EtaslError):
+    """The QP of one cycle had no (valid) solution."""
+
+
+class JointLimitsError(EtaslError):
+    """Joint limits specification is missing or inconsistent."""
+
+
+class HardwareInterfaceError(EtaslError):
+    """Hardware interface or resource claiming problem."""
+
+
+class RsiProtocolError(EtaslError):
+    """A KUKA RSI datagram could not be parsed or is inconsistent."""
+
+
+class CadImportError(EtaslError):
+    """A mate file could not be read; carries file, line and reason."""
+
+    def __init__(self, path: str, line: int | None, reason: str):
+        self.path = path
+        self.line = line
+        self.reason = reason
+        where = f"{path}:{line}" if line is not None else path
+        super().__init__(f"{where}: {reason}")
