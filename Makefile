@@ -42,7 +42,7 @@ ws: apt
 	@mkdir -p $(WS)/src/etasl_ros_control
 	@find $(WS)/src/etasl_ros_control -maxdepth 1 -type l ! -exec test -e {} \; -delete
 	@for f in $(ROOT)/*; do ln -sfn $$f $(WS)/src/etasl_ros_control/; done
-	@cd $(WS) && catkin_make -DCMAKE_BUILD_TYPE=Release -DPYTHON_EXECUTABLE=/usr/bin/python3 >$(WS)/catkin_make.log 2>&1 \
+	@cd $(WS) && flock $(WS)/.lock catkin_make -DCMAKE_BUILD_TYPE=Release -DPYTHON_EXECUTABLE=/usr/bin/python3 >$(WS)/catkin_make.log 2>&1 \
 	  || { tail -40 $(WS)/catkin_make.log; exit 1; }
 
 test: setup
