@@ -1,0 +1,189 @@
+"""Camera part poses -> task input frames: validation and markers (ROS-free core).
+
+The thesis's pose republisher turned the matching node's ``PoseStamped`` into
+the ``geometry_msgs/Pose`` the eTaSL inputs take and published part markers
+for rviz. Here :class:`PoseFilter` holds one part's last good pose (in the
+robot base frame, after the tf2 transform done by the node) and applies the
+stack's fault rule:
+
+* a pose with a NaN/inf value or a degenerate quaternion, one older than
+  ``max_age`` when it arrives, one whose transform is unavailable, or one
+  that jumps more than ``max_jump`` [m] / ``max_jump_angle`` [rad] from the
+  last good pose is rejected: the last good value is kept and the rejection
+  counted by reason;
+* ``max_consecutive`` rejections in a row (25 by default) are a persistent
+  fault: the filter goes to ``error: <reason>`` and publishes nothing until
+  :meth:`PoseFilter.reset` (explicit restart).
+
+The age check is on arrival only: a scan-on-request camera legitimately
+leaves the last good pose untouched for a long time.
+
+Units: m, rad, s.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Optional, Sequence
+
+import numpy as np
+
+__all__ = ["PoseFilter", "PartSpec", "quat_to_matrix", "matrix_to_quat", "pose_to_matrix",
+           "default_parts", "REASONS"]
+
+REASONS = ("nan", "stale", "jump", "tf")
+
+
+def quat_to_matrix(q: Sequence[float]) -> np.ndarray:
+    """Unit quaternion (x, y, z, w) to a 3x3 rotation."""
+    x, y, z, w = (float(v) for v in q)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def matrix_to_quat(R: np.ndarray) -> tuple[float, float, float, float]:
+    """3x3 rotation to a unit quaternion (x, y, z, w) with w >= 0."""
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    if tr > 0:
+        s = 2.0 * math.sqrt(tr + 1.0)
+        q = ((R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s, 0.25 * s)
+    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
+        q = (0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s, (R[2, 1] - R[1, 2]) / s)
+    elif R[1, 1] > R[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
+        q = ((R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s, (R[0, 2] - R[2, 0]) / s)
+    else:
+        s = 2.0 * math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
+        q = ((R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s, (R[1, 0] - R[0, 1]) / s)
+    q = np.array(q)
+    q /= np.linalg.norm(q)
+    if q[3] < 0:
+        q = -q
+    return tuple(float(v) for v in q)
+
+
+def pose_to_matrix(position: Sequence[float], quaternion: Sequence[float]) -> Optional[np.ndarray]:
+    """4x4 transform from a position [m] and quaternion (x, y, z, w); None if invalid.
+
+    Invalid: any non-finite value, or a quaternion norm off 1 by more than 1e-3
+    (a zero quaternion included); a nearly unit quaternion is normalised.
+    """
+    v = np.array(list(position) + list(quaternion), dtype=float)
+    if v.shape != (7,) or not np.all(np.isfinite(v)):
+        return None
+    n = float(np.linalg.norm(v[3:]))
+    if abs(n - 1.0) > 1e-3:
+        return None
+    T = np.eye(4)
+    T[:3, :3] = quat_to_matrix(v[3:] / n)
+    T[:3, 3] = v[:3]
+    return T
+
+
+@dataclasses.dataclass(frozen=True)
+class PartSpec:
+    """One part the republisher forwards.
+
+    Attributes:
+        name: part name (``peg_1``, ``bar``).
+        input_topic: PoseStamped topic from the camera/matching node.
+        output: task input name; published on ``/<controller>/<output>``.
+        shape: marker primitive: ``cylinder`` (peg: tip frame, z towards the
+            tip) or ``box`` (bar: frame on the top face at one end).
+        size: cylinder (diameter, length) or box (x, y, z) [m].
+    """
+
+    name: str
+    input_topic: str
+    output: str
+    shape: str = "cylinder"
+    size: tuple = (0.02, 0.12)
+
+
+def default_parts(n_pegs: int = 5, camera_prefix: str = "/camera/parts",
+                  peg_length: float = 0.12, bar_size: tuple = (0.25, 0.04, 0.04)) -> list[PartSpec]:
+    """The peg task's parts: peg_i -> ``peg{i}_frame``, bar -> ``block_frame``."""
+    parts = [PartSpec(f"peg_{i}", f"{camera_prefix}/peg_{i}", f"peg{i}_frame", "cylinder", (0.02, peg_length))
+             for i in range(1, n_pegs + 1)]
+    parts.append(PartSpec("bar", f"{camera_prefix}/bar", "block_frame", "box", tuple(bar_size)))
+    return parts
+
+
+class PoseFilter:
+    """Last good pose of one part and the rejection rule.
+
+    Args:
+        max_age: largest age [s] of a pose on arrival (<= 0: no check).
+        max_jump: largest position change [m] from the last good pose.
+        max_jump_angle: largest rotation change [rad] from the last good pose.
+        max_consecutive: rejections in a row that make a persistent fault.
+    """
+
+    def __init__(self, max_age: float = 1.0, max_jump: float = 0.05, max_jump_angle: float = 0.35,
+                 max_consecutive: int = 25):
+        self.max_age = float(max_age)
+        self.max_jump = float(max_jump)
+        self.max_jump_angle = float(max_jump_angle)
+        self.max_consecutive = int(max_consecutive)
+        self.reset()
+
+    def reset(self) -> None:
+        """Explicit restart: forget the last good pose, clear counters and the error."""
+        self.last_good: Optional[np.ndarray] = None
+        self.accepted = 0
+        self.rejected = {r: 0 for r in REASONS}
+        self.consecutive = 0
+        self.error: Optional[str] = None
+        self.last_reason: Optional[str] = None
+
+    @property
+    def status(self) -> str:
+        """``ok``, ``waiting`` (nothing good yet) or ``error: <reason>``."""
+        if self.error:
+            return f"error: {self.error}"
+        return "ok" if self.last_good is not None else "waiting"
+
+    def reject(self, reason: str, detail: str = "") -> bool:
+        """Count a rejection (one of REASONS); returns False."""
+        self.rejected[reason] += 1
+        self.consecutive += 1
+        self.last_reason = f"{reason}{': ' + detail if detail else ''}"
+        if self.consecutive >= self.max_consecutive and self.error is None:
+            self.error = f"{self.consecutive} consecutive rejected poses (last: {self.last_reason})"
+        return False
+
+    def offer(self, T_base_part: Optional[np.ndarray], age: float) -> bool:
+        """Offer one pose (already in the base frame; None = invalid/NaN).
+
+        Args:
+            T_base_part: 4x4 pose, or None when the message was invalid.
+            age: message age on arrival [s] (ROS time now - header stamp).
+
+        Returns:
+            True when accepted (it becomes the last good value).
+        """
+        if self.error is not None:
+            return False
+        if T_base_part is None or not np.all(np.isfinite(T_base_part)):
+            return self.reject("nan")
+        if self.max_age > 0.0 and age > self.max_age:
+            return self.reject("stale", f"age {age:.3f} s > {self.max_age:.3f} s")
+        if self.last_good is not None:
+            jump = float(np.linalg.norm(T_base_part[:3, 3] - self.last_good[:3, 3]))
+            R = self.last_good[:3, :3].T @ T_base_part[:3, :3]
+            ang = math.acos(max(-1.0, min(1.0, (np.trace(R) - 1.0) / 2.0)))
+            if jump > self.max_jump:
+                return self.reject("jump", f"{jump:.4f} m > {self.max_jump:.4f} m")
+            if ang > self.max_jump_angle:
+                return self.reject("jump", f"{ang:.4f} rad > {self.max_jump_angle:.4f} rad")
+        self.last_good = T_base_part.copy()
+        self.accepted += 1
+        self.consecutive = 0
+        return True
+
+    def counts(self) -> dict:
+        """JSON-able counters."""
+        return {"status": self.status, "accepted": self.accepted, "rejected": dict(self.rejected),
+                "consecutive": self.consecutive, "last_reason": self.last_reason}

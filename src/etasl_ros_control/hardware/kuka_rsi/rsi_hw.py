@@ -1,0 +1,188 @@
+"""``KukaRsiHW``: the KUKA RSI robot as a ros_control-style RobotHW (host side).
+
+The robot paces the control loop: every 4 ms it sends its state and expects
+the reply, echoing IPOC, before the next cycle. Per cycle::
+
+    if hw.wait_for_cycle(0.1):      # blocks on the robot's datagram
+        hw.read(t, dt)              # position [rad], velocity [rad/s]
+        controller.update(...)      # writes hw.velocity_command [rad/s]
+        hw.write(t, dt)             # limits, integrates, sends AK / VelCmd
+
+Modes: ``velocity`` (VelCmd per-cycle increments, thesis) and ``position``
+(stock kuka_experimental AK corrections relative to ASPos at start; the
+velocity command is integrated from the last *commanded* position). Limits
+(VelocityJointSaturation plus a position guard over the joint limits and the
++-90 deg RSI correction window) are enforced before anything is sent.
+
+With ``io_process=True`` the socket and the in-cycle logic run in a child
+process (see ``rsi_process.py``): rospy's threads then cannot delay a reply,
+and a controller that misses the reply deadline gets a braking step sent for
+it instead of a missing reply.
+"""
+from __future__ import annotations
+
+import gc
+import math
+import sys
+from typing import Callable, Sequence
+
+import numpy as np
+
+from ...control.hardware_interface import JOINT_STATE_INTERFACE, VELOCITY_JOINT_INTERFACE, RobotHW
+from ...control.joint_limits import JointLimitsArrays
+from ...exceptions import HardwareInterfaceError
+from .link import CONNECTING, ERROR, RUNNING, RsiLink
+
+KR6_JOINTS = ("joint_a1", "joint_a2", "joint_a3", "joint_a4", "joint_a5", "joint_a6")
+
+
+def tune_python_for_realtime(switch_interval: float = 0.0005, freeze_gc: bool = True) -> None:
+    """Shorten the GIL switch interval [s] and move start-up objects out of the GC's reach.
+
+    Call again (``freeze_gc=True``) after the rest of the process is built, so
+    its objects are frozen too; the collector then only scans per-cycle garbage.
+    """
+    sys.setswitchinterval(switch_interval)
+    if freeze_gc:
+        gc.collect()
+        gc.freeze()
+
+
+class KukaRsiHW(RobotHW):
+    """KUKA KR C4 over Ethernet RSI.
+
+    Args:
+        limits: joint limits in ``joint_names`` order (velocity limits required;
+            acceleration and position limits strongly advised).
+        joint_names: the six joint names (A1..A6 order).
+        mode: ``"velocity"`` or ``"position"``.
+        bind_host, bind_port: local UDP address (stock port 49152).
+        robot_host, robot_port: only datagrams from here are accepted ("" / 0: any).
+        period: RSI cycle [s].
+        timeout: fatal silence [s].
+        correction_limit_deg: RSI correction window half width [deg].
+        max_consecutive_faults: bad datagrams in a row that stop the link.
+        late_reply: reply latency counted as late [s].
+        auto_reconnect: leave the error state on a new robot session by itself.
+        io_process: run socket I/O and limits in a child process.
+        reply_deadline: (io_process) how long the child waits for the
+            controller's command before it sends a braking step itself [s].
+        tune_python: call ``tune_python_for_realtime()`` in ``init()``.
+
+    Attributes:
+        counters: diagnostics counters (name -> int), updated every cycle.
+        fault: why the link is in the error state ("" otherwise).
+        reconnected: True in the first cycle of each (re)connection; the
+            controller resets its QP warm start when it sees it.
+        start_position: latched start pose [rad].
+        command_position: last commanded position [rad].
+    """
+
+    def __init__(self, limits: JointLimitsArrays, joint_names: Sequence[str] = KR6_JOINTS,
+                 mode: str = "velocity", bind_host: str = "0.0.0.0", bind_port: int = 49152,
+                 robot_host: str = "", robot_port: int = 0, period: float = 0.004, timeout: float = 1.0,
+                 correction_limit_deg: float = 90.0, max_consecutive_faults: int = 25,
+                 late_reply: float = 0.0035, auto_reconnect: bool = False, io_process: bool = False,
+                 reply_deadline: float = 0.0025, tune_python: bool = True):
+        super().__init__(joint_names, (JOINT_STATE_INTERFACE, VELOCITY_JOINT_INTERFACE))
+        if list(limits.names) != list(self.joint_names):
+            limits = limits.subset(self.joint_names)
+        self.mode = mode
+        self.period = float(period)
+        self.tune_python = tune_python
+        self.reconnected = False
+        self._callbacks: list[Callable[[], None]] = []
+        self._connection_id = 0
+        self._prev_position = np.zeros(len(self.joint_names))
+        kw = dict(mode=mode, limits=limits, bind_host=bind_host, bind_port=bind_port,
+                  robot_host=robot_host, robot_port=robot_port, period=period, timeout=timeout,
+                  correction_limit=math.radians(correction_limit_deg),
+                  max_consecutive_faults=max_consecutive_faults, late_reply=late_reply,
+                  auto_reconnect=auto_reconnect)
+        if io_process:
+            from .rsi_process import RsiProcessLink
+            self._link = RsiProcessLink(kw, reply_deadline=reply_deadline)
+        else:
+            self._link = RsiLink(**kw)
+        self.counters = self._link.counters
+
+    # properties -----------------------------------------------------------
+    @property
+    def fault(self) -> str:
+        return self._link.fault
+
+    @property
+    def status(self) -> str:
+        """``connecting``, ``running``, ``closed`` or ``error: <reason>``."""
+        return self._link.status
+
+    @property
+    def start_position(self) -> np.ndarray:
+        return self._link.start_position
+
+    @property
+    def command_position(self) -> np.ndarray:
+        return self._link.command_position
+
+    @property
+    def address(self) -> tuple[str, int]:
+        """Bound (host, port) of the RSI socket."""
+        return self._link.address
+
+    def add_reconnect_callback(self, cb: Callable[[], None]) -> None:
+        """``cb()`` runs (in the control loop) at the first cycle of every (re)connection."""
+        self._callbacks.append(cb)
+
+    # lifecycle --------------------------------------------------------------
+    def init(self, timeout: float = 30.0) -> None:
+        """Wait for the robot's first valid datagram, latch the start pose, answer "hold".
+
+        Raises:
+            HardwareInterfaceError: no valid datagram within ``timeout`` [s].
+        """
+        if not self.wait_for_cycle(timeout):
+            raise HardwareInterfaceError(
+                f"RSI: no valid datagram from the robot within {timeout:.1f} s ({self.status})")
+        self.read(0.0, self.period)
+        self._zero = np.zeros(len(self.joint_names))
+        self._link.reply(self._zero)        # hold still until the controller runs
+        if self.tune_python:
+            tune_python_for_realtime()
+
+    def restart(self) -> None:
+        """Explicit restart after an error: the next valid datagram re-latches everything."""
+        self._link.restart()
+
+    def wait_for_cycle(self, timeout: float) -> bool:
+        """Block until the robot's next datagram is ready to be answered.
+
+        Returns False on ``timeout`` [s] and in the error state (``fault`` says why).
+        """
+        ok = self._link.wait(timeout)
+        self.reconnected = False
+        if ok and self._link.connection_id != self._connection_id:
+            self._connection_id = self._link.connection_id
+            self.reconnected = True
+            self._prev_position[:] = self._link.rx.position
+            for cb in self._callbacks:
+                cb()
+        return ok
+
+    def read(self, time: float, period: float) -> None:
+        """Measured position [rad] and velocity [rad/s] of the latest datagram."""
+        rx = self._link.rx
+        self.position[:] = rx.position
+        if self.mode == "velocity":
+            self.velocity[:] = rx.velocity
+            self.effort[:] = rx.effort
+        else:
+            np.subtract(rx.position, self._prev_position, out=self.velocity)
+            self.velocity /= self.period * self._link.cycles_since_last
+            self._prev_position[:] = rx.position
+
+    def write(self, time: float, period: float) -> None:
+        """Limit ``velocity_command`` [rad/s] and send the reply (RSI cycle = ``self.period``)."""
+        self._link.reply(self.velocity_command)
+
+    def close(self) -> None:
+        self._link.close()

@@ -1,0 +1,124 @@
+"""UDP socket owner of the RSI host side (ROS-free).
+
+Binds to the configured host address/port, accepts datagrams only from the
+configured robot address (others are ignored and counted), replies to the
+robot's source address. Receive buffers are preallocated; timeouts are
+monotonic wall time (the socket's own poll timeout).
+"""
+from __future__ import annotations
+
+import socket
+import time
+
+from ...exceptions import HardwareInterfaceError
+
+#: larger than any RSI datagram (the stock config is about 400 bytes)
+BUFFER_SIZE = 8192
+
+
+class RsiUdpSocket:
+    """The host's RSI socket.
+
+    Args:
+        bind_host: local address to listen on (e.g. the RSI subnet address).
+        bind_port: local UDP port (49152 in the stock config; 0 picks one).
+        robot_host: the only source address accepted ("" accepts any).
+        robot_port: the only source port accepted (0 accepts any port of
+            ``robot_host``; the KR C4 sends from a port of its own choosing).
+
+    Attributes:
+        counters: ``received`` (accepted), ``foreign_datagrams`` (wrong
+            source, dropped), ``truncated`` (larger than the buffer, dropped),
+            ``sent``, ``send_errors``; pass ``counters`` to share a dict.
+    """
+
+    def __init__(self, bind_host: str, bind_port: int, robot_host: str = "", robot_port: int = 0,
+                 counters: dict[str, int] | None = None):
+        self.robot_host = robot_host
+        self.robot_port = int(robot_port)
+        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            self._sock.bind((bind_host, int(bind_port)))
+        except OSError as e:
+            self._sock.close()
+            raise HardwareInterfaceError(f"RSI: cannot bind UDP {bind_host}:{bind_port}: {e}") from e
+        self._buf = bytearray(BUFFER_SIZE)
+        self._view = memoryview(self._buf)
+        self._peer: tuple[str, int] | None = None
+        self.counters = counters if counters is not None else {}
+        for k in ("received", "foreign_datagrams", "truncated", "sent", "send_errors"):
+            self.counters.setdefault(k, 0)
+
+    @property
+    def address(self) -> tuple[str, int]:
+        """(host, port) actually bound."""
+        return self._sock.getsockname()
+
+    @property
+    def peer(self) -> tuple[str, int] | None:
+        """Source address of the last accepted datagram (replies go there)."""
+        return self._peer
+
+    def fileno(self) -> int:
+        return self._sock.fileno()
+
+    def recv(self, timeout: float) -> memoryview | None:
+        """Next accepted datagram (a view valid until the next call), or None.
+
+        Waits at most ``timeout`` [s] in total; foreign and truncated datagrams
+        are counted and skipped without restarting the wait. ``timeout <= 0``
+        polls once without blocking.
+        """
+        sock = self._sock
+        sock.settimeout(timeout if timeout > 0 else 0.0)
+        deadline = time.monotonic() + timeout
+        while True:
+            try:
+                n, addr = sock.recvfrom_into(self._buf, BUFFER_SIZE)
+            except (socket.timeout, BlockingIOError):
+                return None
+            except OSError:
+                # e.g. ICMP port unreachable surfaced as ECONNREFUSED on Linux: not fatal
+                n = -1
+            if n >= 0 and ((self.robot_host and addr[0] != self.robot_host)
+                           or (self.robot_port and addr[1] != self.robot_port)):
+                self.counters["foreign_datagrams"] += 1
+                n = -1
+            elif n >= BUFFER_SIZE:
+                self.counters["truncated"] += 1
+                n = -1
+            if n >= 0:
+                self._peer = addr
+                self.counters["received"] += 1
+                return self._view[:n]
+            remaining = deadline - time.monotonic()
+            sock.settimeout(remaining if remaining > 0 else 0.0)
+
+    def drain(self) -> int:
+        """Drop every datagram already queued; return how many were dropped."""
+        k = 0
+        self._sock.settimeout(0.0)
+        while True:
+            try:
+                self._sock.recvfrom_into(self._buf, BUFFER_SIZE)
+            except (BlockingIOError, socket.timeout):
+                return k
+            except OSError:
+                continue
+            k += 1
+
+    def send(self, data: bytes) -> bool:
+        """Send to the last accepted peer; False (counted) when there is none or it fails."""
+        if self._peer is None:
+            self.counters["send_errors"] += 1
+            return False
+        try:
+            self._sock.sendto(data, self._peer)
+        except OSError:
+            self.counters["send_errors"] += 1
+            return False
+        self.counters["sent"] += 1
+        return True
+
+    def close(self) -> None:
+        self._sock.close()

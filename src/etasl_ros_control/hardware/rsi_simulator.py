@@ -1,0 +1,466 @@
+"""Robot side of KUKA RSI, simulated (ROS-free): a KR C4 sending every 4 ms.
+
+Each cycle the simulator sends a state datagram from its own UDP socket to
+the host, waits until the next cycle for the reply echoing IPOC, then applies
+it like RSI's AXISCORR object:
+
+* ``position`` mode (#ABSOLUTE, HOLDON=1): target = start + AK; a missing
+  reply keeps the last AK.
+* ``velocity`` mode (#RELATIVE, HOLDON=0): target += VelCmd; a missing reply
+  adds nothing (the robot stops for that cycle).
+
+The correction is clamped to +-90 deg (AXISCORR) and a correction outside the
+window stops RSI (AXISCORRMON), as does a target outside the joint limits
+(software limit switch). Late or missing replies are counted cumulatively;
+at ``max_late`` (100) RSI stops. A first-order servo lag is optional.
+
+Fault injection (seeded): ``drop_rate``, ``delay_ms``/``delay_rate``,
+bursts of ``burst_length`` dropped datagrams every ``burst_period`` cycles,
+``duplicate_rate``, ``reorder_rate``, ``garbage_rate``.
+
+The simulator also records what the host commanded, per reply (velocity =
+increment / cycle, acceleration = change of that per reply), and what the
+simulated robot did, so tests can check the limits "as seen by the robot".
+
+Units: degrees on the wire and in the ``*_deg`` arguments; stats in SI.
+"""
+from __future__ import annotations
+
+import dataclasses
+import heapq
+import math
+import json
+import random
+import select
+import socket
+import time
+from typing import Any, Sequence
+
+import numpy as np
+
+from ..exceptions import RsiProtocolError
+from .kuka_rsi.rsi_xml import DEG2RAD, N_AXES, check_mode, format_state, parse_reply
+
+#: KR6 R900 sixx joint limits [deg] (kuka_experimental URDF)
+KR6_MIN_DEG = (-170.0, -190.0, -120.0, -185.0, -120.0, -350.0)
+KR6_MAX_DEG = (170.0, 45.0, 156.0, 185.0, 120.0, 350.0)
+#: stock simulator start pose [deg]
+STOCK_START_DEG = (0.0, -90.0, 90.0, 0.0, 90.0, 0.0)
+
+
+@dataclasses.dataclass
+class Faults:
+    """Network faults injected on the robot's state datagrams (rates are per datagram)."""
+
+    drop_rate: float = 0.0
+    delay_ms: float = 0.0
+    delay_rate: float = 1.0
+    burst_length: int = 0
+    burst_period: int = 0
+    duplicate_rate: float = 0.0
+    reorder_rate: float = 0.0
+    garbage_rate: float = 0.0
+    seed: int = 0
+
+
+class RsiSimulator:
+    """Simulated KR C4 RSI context (robot side).
+
+    Args:
+        host: (address, port) of the host's RSI socket.
+        mode: ``"velocity"`` or ``"position"``.
+        start_deg: start pose A1..A6 [deg].
+        bind: local (address, port) of the robot socket (port 0 picks one).
+        period: RSI cycle [s].
+        servo_tau: first-order servo time constant [s] (0: actual = target).
+        correction_limit_deg: AXISCORR/AXISCORRMON window half width [deg].
+        min_deg, max_deg: joint limits [deg].
+        max_late: late or missing replies (cumulative) that stop RSI.
+        faults: fault injection.
+        ipoc0: first IPOC (default: from the seed).
+    """
+
+    def __init__(self, host: tuple[str, int], mode: str = "velocity",
+                 start_deg: Sequence[float] = STOCK_START_DEG, bind: tuple[str, int] = ("127.0.0.1", 0),
+                 period: float = 0.004, servo_tau: float = 0.0, correction_limit_deg: float = 90.0,
+                 min_deg: Sequence[float] = KR6_MIN_DEG, max_deg: Sequence[float] = KR6_MAX_DEG,
+                 max_late: int = 100, faults: Faults | None = None, ipoc0: int | None = None):
+        self.mode = check_mode(mode)
+        self.host = (host[0], int(host[1]))
+        self.period = float(period)
+        self.period_ms = int(round(self.period * 1000))
+        self.servo_tau = float(servo_tau)
+        self.correction_limit = float(correction_limit_deg)
+        self.min_deg = np.array(min_deg, dtype=float)
+        self.max_deg = np.array(max_deg, dtype=float)
+        self.max_late = int(max_late)
+        self.faults = faults or Faults()
+        self._rng = random.Random(self.faults.seed)
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(bind)
+        self.address = self.sock.getsockname()
+        self.ipoc = int(ipoc0) if ipoc0 is not None else 1_000_000 + self._rng.randrange(1_000_000) * 4
+        self.cycle = 0
+        self._queue: list[tuple[float, int, bytes]] = []
+        self._qn = 0
+        self._new_session(np.array(start_deg, dtype=float))
+
+    # session ----------------------------------------------------------------
+    def _new_session(self, start_deg: np.ndarray) -> None:
+        self.start_deg = start_deg.copy()
+        self.actual_deg = start_deg.copy()
+        self.target_deg = start_deg.copy()
+        self.correction_deg = np.zeros(N_AXES)
+        self.velocity_deg_s = np.zeros(N_AXES)
+        self.stopped = False
+        self.paused = False
+        self.stop_reason = ""
+        self.late_or_missing = 0
+        self.c = {k: 0 for k in ("sent", "dropped", "garbage", "duplicated", "reordered", "delayed",
+                                 "replies_ok", "late_replies", "missing_replies", "bad_replies",
+                                 "duplicate_replies", "foreign_replies", "cycles")}
+        n = N_AXES
+        self._last_cmd_v = None           # host's commanded velocity of the last reply [rad/s]
+        self._last_ak = None
+        self.max_cmd_velocity = np.zeros(n)
+        self.max_cmd_acceleration = np.zeros(n)
+        self.max_robot_velocity = np.zeros(n)
+        self.min_position_deg = start_deg.copy()
+        self.max_position_deg = start_deg.copy()
+        self.max_correction_deg = np.zeros(n)
+
+    def restart(self, start_deg: Sequence[float] | None = None) -> None:
+        """A new RSI session (RSI_OFF/RSI_ON): new start pose (default: where the robot is)."""
+        start = self.actual_deg if start_deg is None else np.array(start_deg, dtype=float)
+        self._queue.clear()
+        self._new_session(np.asarray(start, dtype=float))
+
+    def pause(self) -> None:
+        """Stop sending (cable pulled / RSI stopped); ``restart`` starts a new session."""
+        self.paused = True
+
+    def stats(self) -> dict[str, Any]:
+        """Counters and what the host commanded / the robot did (SI units)."""
+        return dict(
+            self.c, mode=self.mode, stopped=self.stopped, stop_reason=self.stop_reason,
+            paused=self.paused, late_or_missing=self.late_or_missing, ipoc=self.ipoc,
+            address=list(self.address),
+            start=list(self.start_deg * DEG2RAD), actual=list(self.actual_deg * DEG2RAD),
+            max_cmd_velocity=list(self.max_cmd_velocity),
+            max_cmd_acceleration=list(self.max_cmd_acceleration),
+            max_robot_velocity=list(self.max_robot_velocity),
+            min_position=list(self.min_position_deg * DEG2RAD),
+            max_position=list(self.max_position_deg * DEG2RAD),
+            max_correction=list(self.max_correction_deg * DEG2RAD))
+
+    # one cycle ----------------------------------------------------------------
+    def _stop(self, reason: str) -> None:
+        if not self.stopped:
+            self.stopped = True
+            self.stop_reason = reason
+
+    def _datagram(self) -> bytes:
+        if self.mode == "position":
+            return format_state("position", self.ipoc, self.actual_deg, self.start_deg,
+                                delay=self.late_or_missing)
+        return format_state("velocity", self.ipoc, self.actual_deg, self.actual_deg, self.velocity_deg_s)
+
+    def _garbage(self, data: bytes) -> bytes:
+        kind = self._rng.randrange(3)
+        if kind == 0:       # a corrupted number, IPOC still readable
+            tag = b"AIPos A1=\"" if self.mode == "position" else b"<Pos A1=\""
+            i = data.index(tag) + len(tag)
+            return data[:i] + b"1.2.3" + data[i:]
+        if kind == 1:       # truncated before the IPOC
+            return data[: len(data) // 2]
+        return bytes(self._rng.randrange(256) for _ in range(self._rng.randrange(1, 200)))
+
+    def _enqueue(self, t: float, data: bytes) -> None:
+        self._qn += 1
+        heapq.heappush(self._queue, (t, self._qn, data))
+
+    def _send_state(self, t0: float) -> None:
+        f, rng = self.faults, self._rng
+        data = self._datagram()
+        k = self.cycle
+        if f.burst_length > 0 and f.burst_period > 0 and (k % f.burst_period) < f.burst_length \
+                and k >= f.burst_period:
+            self.c["dropped"] += 1
+            return
+        if f.drop_rate and rng.random() < f.drop_rate:
+            self.c["dropped"] += 1
+            return
+        if f.garbage_rate and rng.random() < f.garbage_rate:
+            data = self._garbage(data)
+            self.c["garbage"] += 1
+        t = t0
+        if f.delay_ms and rng.random() < f.delay_rate:
+            t += f.delay_ms / 1000.0
+            self.c["delayed"] += 1
+        if f.reorder_rate and rng.random() < f.reorder_rate:
+            t = t0 + self.period + 0.0002     # after the next cycle's datagram
+            self.c["reordered"] += 1
+        self._enqueue(t, data)
+        if f.duplicate_rate and rng.random() < f.duplicate_rate:
+            self._enqueue(t + 0.0001, data)
+            self.c["duplicated"] += 1
+
+    def _flush(self, now: float) -> None:
+        q = self._queue
+        while q and q[0][0] <= now:
+            _, _, data = heapq.heappop(q)
+            try:
+                self.sock.sendto(data, self.host)
+                self.c["sent"] += 1
+            except OSError:
+                pass
+
+    def _receive_until(self, t_end: float, expected: int) -> tuple[float, ...] | None:
+        """Serve the send queue and collect the reply for IPOC ``expected`` until ``t_end``."""
+        reply = None
+        while True:
+            now = time.monotonic()
+            self._flush(now)
+            nxt = t_end if not self._queue else min(t_end, self._queue[0][0])
+            if now >= t_end:
+                return reply
+            self.sock.settimeout(max(nxt - now, 1e-5))
+            try:
+                data, addr = self.sock.recvfrom(8192)
+            except (socket.timeout, BlockingIOError):
+                continue
+            except OSError:
+                continue
+            if addr != self.host:
+                self.c["foreign_replies"] += 1
+                continue
+            try:
+                ipoc, vals = parse_reply(self.mode, data)
+            except RsiProtocolError:
+                self.c["bad_replies"] += 1
+                continue
+            if ipoc == expected and not self.stopped and not self.paused:
+                if reply is None:
+                    reply = vals
+                else:
+                    self.c["duplicate_replies"] += 1
+            elif ipoc < expected:
+                self.c["late_replies"] += 1
+            else:
+                self.c["bad_replies"] += 1
+
+    def _apply(self, reply: tuple[float, ...] | None) -> None:
+        dt = self.period
+        if reply is None:
+            self.c["missing_replies"] += 1
+            self.late_or_missing += 1
+            if self.late_or_missing >= self.max_late:
+                self._stop(f"RSI stopped: {self.late_or_missing} late or missing replies")
+            new_corr = self.correction_deg.copy()          # position: HOLDON=1; velocity: +0
+        else:
+            self.c["replies_ok"] += 1
+            vals = np.array(reply, dtype=float)
+            if self.mode == "position":
+                new_corr = vals
+                step = vals - (self._last_ak if self._last_ak is not None else self.correction_deg)
+                self._last_ak = vals
+            else:
+                new_corr = self.correction_deg + vals
+                step = vals
+            v = step * DEG2RAD / dt
+            np.maximum(self.max_cmd_velocity, np.abs(v), out=self.max_cmd_velocity)
+            if self._last_cmd_v is not None:
+                np.maximum(self.max_cmd_acceleration, np.abs(v - self._last_cmd_v) / dt,
+                           out=self.max_cmd_acceleration)
+            self._last_cmd_v = v
+        lim = self.correction_limit
+        over = np.abs(new_corr) > lim + 1e-9
+        if over.any():
+            i = int(np.argmax(over))
+            self._stop(f"AXISCORRMON: A{i + 1} correction {new_corr[i]:.3f} deg outside +-{lim:g} deg")
+            new_corr = np.clip(new_corr, -lim, lim)        # AXISCORR clamps
+        target = self.start_deg + new_corr
+        bad = (target < self.min_deg) | (target > self.max_deg)
+        if bad.any():
+            i = int(np.argmax(bad))
+            self._stop(f"software limit switch A{i + 1}: {target[i]:.3f} deg outside "
+                       f"[{self.min_deg[i]:g}, {self.max_deg[i]:g}]")
+            return
+        if self.stopped:
+            return
+        self.correction_deg = new_corr
+        self.target_deg = target
+        prev = self.actual_deg.copy()
+        if self.servo_tau > 0:
+            self.actual_deg += (target - self.actual_deg) * (1.0 - math.exp(-dt / self.servo_tau))
+        else:
+            self.actual_deg[:] = target
+        self.velocity_deg_s = (self.actual_deg - prev) / dt
+        np.maximum(self.max_robot_velocity, np.abs(self.velocity_deg_s) * DEG2RAD, out=self.max_robot_velocity)
+        np.minimum(self.min_position_deg, self.actual_deg, out=self.min_position_deg)
+        np.maximum(self.max_position_deg, self.actual_deg, out=self.max_position_deg)
+        np.maximum(self.max_correction_deg, np.abs(self.correction_deg), out=self.max_correction_deg)
+
+    def run(self, duration: float | None = None, control=None) -> dict[str, Any]:
+        """Run cycles for ``duration`` [s] (None: until a ``"stop"`` on ``control``).
+
+        Args:
+            control: optional multiprocessing Connection polled once a cycle for
+                commands ``("stats",)``, ``("pause",)``, ``("restart", start_deg|None)``,
+                ``("stop",)``; ``stats``/``restart``/``pause`` are answered with stats.
+        """
+        t = time.monotonic()
+        t_stop = None if duration is None else t + duration
+        while t_stop is None or t < t_stop:
+            active = not (self.stopped or self.paused)
+            if active:
+                self._send_state(t)
+            expected = self.ipoc
+            reply = self._receive_until(t + self.period, expected)
+            if active:
+                self._apply(reply)
+                self.c["cycles"] += 1
+            self.ipoc += self.period_ms
+            self.cycle += 1
+            t += self.period
+            if control is not None and control.poll():
+                msg = control.recv()
+                if msg[0] == "stop":
+                    control.send(self.stats())
+                    break
+                if msg[0] == "pause":
+                    self.pause()
+                elif msg[0] == "restart":
+                    self.restart(msg[1] if len(msg) > 1 else None)
+                control.send(self.stats())
+            now = time.monotonic()
+            if now - t > 10 * self.period:      # fell far behind (debugger, suspend): resync
+                t = now
+        return self.stats()
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+class StdioControl:
+    """``run(control=...)`` over line-delimited JSON on stdin/stdout (for ``--control-stdio``)."""
+
+    def __init__(self, fin=None, fout=None):
+        import sys
+        self._in = fin or sys.stdin
+        self._out = fout or sys.stdout
+        self._poller = select.poll()
+        self._poller.register(self._in.fileno(), select.POLLIN | select.POLLHUP)
+
+    def poll(self) -> bool:
+        return bool(self._poller.poll(0))
+
+    def recv(self) -> list:
+        line = self._in.readline()
+        if not line:
+            return ["stop"]
+        return json.loads(line)
+
+    def send(self, obj) -> None:
+        self._out.write(json.dumps(obj) + "\n")
+        self._out.flush()
+
+
+def faults_to_args(faults: Faults | dict | None) -> list[str]:
+    """CLI arguments of the simulator node for ``faults``."""
+    f = dataclasses.asdict(faults) if isinstance(faults, Faults) else dict(faults or {})
+    out = []
+    for k, v in f.items():
+        out += ["--" + k.replace("_", "-"), str(v)]
+    return out
+
+
+class SimulatorProcess:
+    """The simulator node (``--no-ros``) as a child process, driven over stdin/stdout.
+
+    A separate process keeps its 4 ms cycle while the host loop runs in the
+    caller's process (no shared GIL).
+
+    Args:
+        host: (address, port) of the host's RSI socket.
+        mode: ``"velocity"`` or ``"position"``.
+        faults: a ``Faults`` or a dict of its fields.
+        start_deg: start pose [deg].
+        bind_port: robot socket port (0 picks one).
+        servo_tau: servo lag [s].
+        max_late: late/missing replies that stop RSI.
+    """
+
+    def __init__(self, host: tuple[str, int], mode: str = "velocity", faults: Faults | dict | None = None,
+                 start_deg: Sequence[float] = STOCK_START_DEG, bind_port: int = 0, servo_tau: float = 0.0,
+                 max_late: int = 100, extra_args: Sequence[str] = ()):
+        import os
+        import subprocess
+        import sys
+        from pathlib import Path
+        src = str(Path(__file__).resolve().parents[2])
+        env = dict(os.environ, PYTHONPATH=src + os.pathsep + os.environ.get("PYTHONPATH", ""))
+        cmd = [sys.executable, "-m", "etasl_ros_control.nodes.kuka_rsi_simulator", "--no-ros",
+               "--control-stdio", "--host", host[0], "--port", str(host[1]), "--mode", mode,
+               "--bind-port", str(bind_port), "--servo-tau", str(servo_tau), "--max-late", str(max_late),
+               "--start-deg", ",".join(str(float(x)) for x in start_deg)] + faults_to_args(faults) \
+            + list(extra_args)
+        self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env, text=True,
+                                     bufsize=1)
+        line = self._readline(30.0)
+        if line is None:
+            self.close()
+            raise RuntimeError("RSI simulator process did not start")
+        self.address = tuple(json.loads(line)["address"])
+
+    def _readline(self, timeout: float) -> str | None:
+        p = select.poll()
+        p.register(self.proc.stdout.fileno(), select.POLLIN | select.POLLHUP)
+        if not p.poll(timeout * 1000):
+            return None
+        line = self.proc.stdout.readline()
+        return line or None
+
+    def _call(self, *msg) -> dict[str, Any]:
+        self.proc.stdin.write(json.dumps(list(msg)) + "\n")
+        self.proc.stdin.flush()
+        line = self._readline(10.0)
+        if line is None:
+            raise RuntimeError("RSI simulator process does not answer")
+        return json.loads(line)
+
+    def stats(self) -> dict[str, Any]:
+        return self._call("stats")
+
+    def pause(self) -> dict[str, Any]:
+        return self._call("pause")
+
+    def restart(self, start_deg: Sequence[float] | None = None) -> dict[str, Any]:
+        return self._call("restart", None if start_deg is None else [float(x) for x in start_deg])
+
+    def close(self) -> dict[str, Any] | None:
+        """Stop the process; return its final stats (None if it was gone)."""
+        import subprocess
+        out = None
+        if self.proc.poll() is None:
+            try:
+                out = self._call("stop")
+            except (RuntimeError, OSError, ValueError):
+                pass
+            try:
+                self.proc.wait(5.0)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(5.0)
+        for f in (self.proc.stdin, self.proc.stdout):
+            try:
+                f.close()
+            except OSError:
+                pass
+        return out
+
+    def __enter__(self) -> "SimulatorProcess":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -1,0 +1,213 @@
+"""etasl_control_node: hardware + controller manager + real-time loop in one process.
+
+:ROS Parameters:
+    ``~hardware`` (str, default ``integrator``): ``integrator`` or ``kuka_rsi``.
+    ``~joints`` (list[str], default joint_a1..joint_a6): hardware joint order.
+    ``~period`` (float, [s], default 0.004): cycle.
+    ``~realtime`` (bool, default true): integrator paced in wall time; false = free-running
+        (then set ``/use_sim_time`` true: the node publishes ``/clock``).
+    ``~lag_tau`` (float, [s], default 0), ``~delay_cycles`` (int, default 0): integrator servo model.
+    ``~initial_position`` (list[float], [rad], default KR6 home (0,-90,90,0,90,0) deg).
+    ``~joint_limits_file`` (str): ros_control joint_limits YAML; default: the ``joint_limits``
+        parameter namespace if set, else the package's ``config/joint_limits.yaml``.
+        ``/robot_description`` (URDF) is the fallback for missing values.
+    ``~rsi`` (dict): KukaRsiHW keyword arguments (bind_port, mode, io_process, ...).
+    ``~controllers`` (list[str], default []): controllers loaded and started at start-up
+        (as a ``spawner`` would).
+    ``~switch_interval`` (float, [s], default 0.0005): ``sys.setswitchinterval``.
+    ``~report_file`` (str): JSON run report written at shutdown.
+    ``/use_sim_time`` (bool): the loop owns ROS time and publishes ``/clock``.
+
+:ROS Services:
+    ``/controller_manager/*`` (see controller_manager_ros), ``~stop`` (std_srvs/Trigger:
+    every joint brakes to a standstill within acceleration limits and holds),
+    ``~resume`` (Trigger), ``~report`` (Trigger: the run report as JSON in ``message``).
+
+:ROS Topics:
+    ``/clock`` (sim time), ``/diagnostics`` (1 Hz, wall time).
+"""
+from __future__ import annotations
+
+import gc
+import json
+import math
+import os
+import sys
+import threading
+import time as _time
+
+import rospy
+
+from ..control.control_loop import ControlLoop
+from ..control.controller_base import ControllerEnv
+from ..control.controller_manager import STRICT, ControllerManager
+from ..control.controller_manager_ros import ControllerManagerRos, ros_param_source
+from ..control.joint_limits import JointLimitsArrays, load_joint_limits
+from ..exceptions import EtaslError
+
+KR6_JOINTS = [f"joint_a{i}" for i in range(1, 7)]
+PKG_DIR = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
+
+
+def _limits(joints: list[str], urdf: str | None) -> JointLimitsArrays:
+    path = rospy.get_param("~joint_limits_file", "")
+    data = None
+    if not path:
+        data = rospy.get_param("joint_limits", None)
+        if data is None:
+            path = os.path.join(PKG_DIR, "config", "joint_limits.yaml")
+    if data is not None:
+        lim = load_joint_limits(joints, urdf_xml=urdf, data={"joint_limits": data})
+    else:
+        lim = load_joint_limits(joints, yaml_path=path, urdf_xml=urdf)
+    return JointLimitsArrays.from_limits(lim)
+
+
+def _make_hw(kind: str, joints: list[str], limits: JointLimitsArrays, period: float):
+    if kind == "integrator":
+        from ..hardware.integrator import IntegratorHW
+        init = rospy.get_param("~initial_position", None)
+        return IntegratorHW(joints, initial_position=init, period=period,
+                            realtime=bool(rospy.get_param("~realtime", True)),
+                            lag_tau=float(rospy.get_param("~lag_tau", 0.0)),
+                            delay_cycles=int(rospy.get_param("~delay_cycles", 0)))
+    if kind == "kuka_rsi":
+        from ..hardware.kuka_rsi.rsi_hw import KukaRsiHW
+        kw = dict(rospy.get_param("~rsi", {}))
+        kw.setdefault("tune_python", False)      # the node tunes after start-up itself
+        return KukaRsiHW(limits, joint_names=joints, period=period, **kw)
+    raise EtaslError(f"~hardware must be 'integrator' or 'kuka_rsi', got {kind!r}")
+
+
+class ControlNode:
+    """Builds everything from parameters; ``spin()`` runs the loop in the calling thread."""
+
+    def __init__(self) -> None:
+        joints = rospy.get_param("~joints", KR6_JOINTS)
+        if not isinstance(joints, list) or not joints or not all(isinstance(j, str) for j in joints):
+            raise EtaslError(f"~joints must be a non-empty list of joint names, got {joints!r}")
+        period = float(rospy.get_param("~period", 0.004))
+        if not (0 < period < 1):
+            raise EtaslError(f"~period must be in (0, 1) s, got {period!r}")
+        urdf = rospy.get_param("/robot_description", None) or rospy.get_param("robot_description", None)
+        self.limits = _limits(joints, urdf)
+        self.hw = _make_hw(rospy.get_param("~hardware", "integrator"), joints, self.limits, period)
+        self.sim_time = bool(rospy.get_param("/use_sim_time", False))
+        self._clock_pub = None
+        if self.sim_time:
+            from rosgraph_msgs.msg import Clock
+            self._clock_pub = rospy.Publisher("/clock", Clock, queue_size=1)
+            self._clock_msg = Clock()
+        elif not getattr(self.hw, "realtime", True):
+            rospy.logwarn("free-running hardware without /use_sim_time: ROS time will not match the loop")
+        self.env = ControllerEnv(limits=self.limits, robot_description=urdf, ros=True, period=period)
+        self.cm = ControllerManager(self.hw, ros_param_source, self.env)
+        self.loop = ControlLoop(self.hw, self.cm, self.limits, sim_time=self.sim_time, now=rospy.get_time,
+                                publish_clock=self._publish_clock if self.sim_time else None)
+        self.env.now = lambda: self.loop.time
+        if hasattr(self.hw, "add_reconnect_callback"):
+            self.hw.add_reconnect_callback(self.loop.enforcer.reset)
+        self.hw.init()
+        self.cm_ros = ControllerManagerRos(self.cm)
+        from std_srvs.srv import Trigger, TriggerResponse
+        self._trigger_resp = TriggerResponse
+        self._srvs = [rospy.Service("~stop", Trigger, self._stop), rospy.Service("~resume", Trigger, self._resume),
+                      rospy.Service("~report", Trigger, self._report)]
+        from diagnostic_msgs.msg import DiagnosticArray
+        self._diag_pub = rospy.Publisher("/diagnostics", DiagnosticArray, queue_size=2)
+        self._diag_cls = DiagnosticArray
+        self._stop_evt = threading.Event()
+        self._diag_thread = threading.Thread(target=self._diag_loop, daemon=True)
+        self._diag_thread.start()
+        self._initial = list(rospy.get_param("~controllers", []))
+
+    # -- services -------------------------------------------------------------
+    def _publish_clock(self, t: float) -> None:
+        m = self._clock_msg
+        secs = int(t)
+        m.clock.secs = secs
+        m.clock.nsecs = int((t - secs) * 1e9)
+        self._clock_pub.publish(m)
+
+    def _stop(self, req):
+        self.loop.hold = True
+        for c in self.cm.controllers:
+            if hasattr(c, "hold"):
+                c.hold(True)
+        return self._trigger_resp(success=True, message="braking to standstill, holding")
+
+    def _resume(self, req):
+        for c in self.cm.controllers:
+            if hasattr(c, "hold"):
+                c.hold(False)
+        self.loop.hold = False
+        return self._trigger_resp(success=True, message="resumed")
+
+    def _report(self, req):
+        return self._trigger_resp(success=True, message=json.dumps(self.loop.report()))
+
+    def _diag_loop(self) -> None:
+        from ..control.diagnostics import to_status_list
+        while not self._stop_evt.wait(1.0):
+            try:
+                arr = self._diag_cls(status=to_status_list(self.loop.report(), rospy.get_name()))
+                arr.header.stamp = rospy.Time.from_sec(self.loop.time) if self.sim_time else rospy.Time.now()
+                self._diag_pub.publish(arr)
+            except Exception as e:  # noqa: BLE001 - diagnostics must not kill the node
+                rospy.logwarn_throttle(10, f"diagnostics: {e}")
+
+    # -- run ----------------------------------------------------------------------
+    def _start_initial(self) -> None:
+        if not self._initial:
+            return
+        for n in self._initial:
+            if not self.cm.load_controller(n):
+                rospy.logerr(self.cm.last_error)
+        names = [n for n in self._initial if self.cm.get(n) is not None]
+        if names and not self.cm.switch_controller(names, [], STRICT):
+            rospy.logerr(self.cm.last_error)
+
+    def spin(self) -> None:
+        threading.Thread(target=self._start_initial, daemon=True).start()
+        sys.setswitchinterval(float(rospy.get_param("~switch_interval", 0.0005)))
+        frozen = False
+        t_start = _time.monotonic()
+        loop = self.loop
+        try:
+            while not rospy.is_shutdown():
+                loop.step()
+                if not frozen and _time.monotonic() - t_start > 2.0:
+                    gc.collect()
+                    gc.freeze()         # start-up objects leave the collector's scans
+                    frozen = True
+        finally:
+            self.shutdown()
+
+    def shutdown(self) -> None:
+        self._stop_evt.set()
+        try:
+            self.cm.stop_all(self.loop.time)
+        except Exception:  # noqa: BLE001
+            pass
+        path = rospy.get_param("~report_file", "")
+        if path:
+            with open(path, "w") as fh:
+                json.dump(self.loop.report(), fh, indent=1)
+        try:
+            self.hw.close()
+        except Exception:  # noqa: BLE001
+            pass
+
+
+def main() -> None:
+    rospy.init_node("etasl_control_node", disable_signals=False)
+    try:
+        node = ControlNode()
+    except EtaslError as e:
+        rospy.logfatal(f"etasl_control_node: {e}")
+        sys.exit(2)
+    node.spin()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,124 @@
+"""``kuka_rsi_simulator``: the robot side of KUKA RSI as a node or a plain process.
+
+Plays a KR C4 at 4 ms against the host's RSI socket (see
+``hardware/rsi_simulator.py``). Publishes nothing.
+
+:ROS Parameters (private):
+    ~host (str, "127.0.0.1"): host RSI address.
+    ~port (int, 49152): host RSI port.
+    ~bind_host (str, "127.0.0.1"), ~bind_port (int, 0): robot socket.
+    ~mode (str, "velocity"): "velocity" or "position".
+    ~start_deg (list of 6 float, [0, -90, 90, 0, 90, 0]): start pose [deg].
+    ~servo_tau (float, 0.0): servo lag [s].
+    ~max_late (int, 100): late/missing replies that stop RSI.
+    ~drop_rate, ~delay_ms, ~delay_rate, ~burst_length, ~burst_period,
+    ~duplicate_rate, ~reorder_rate, ~garbage_rate (fault injection), ~seed (int, 0).
+
+Without ROS: ``kuka_rsi_simulator --no-ros --host 127.0.0.1 --port 49152 ...``
+(same names as options); ``--duration`` stops after that many seconds and
+prints the final stats as one JSON line; ``--control-stdio`` takes JSON
+commands (``["stats"]``, ``["pause"]``, ``["restart", start_deg|null]``,
+``["stop"]``) on stdin and answers each with a JSON line of stats.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Sequence
+
+from ..hardware.rsi_simulator import STOCK_START_DEG, Faults, RsiSimulator, StdioControl
+
+_FAULTS = {"drop_rate": float, "delay_ms": float, "delay_rate": float, "burst_length": int,
+           "burst_period": int, "duplicate_rate": float, "reorder_rate": float, "garbage_rate": float,
+           "seed": int}
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="kuka_rsi_simulator", description=__doc__.split("\n")[0])
+    p.add_argument("--no-ros", action="store_true", help="run as a plain process (no rospy)")
+    p.add_argument("--host", default="127.0.0.1")
+    p.add_argument("--port", type=int, default=49152)
+    p.add_argument("--bind-host", default="127.0.0.1")
+    p.add_argument("--bind-port", type=int, default=0)
+    p.add_argument("--mode", default="velocity", choices=("velocity", "position"))
+    p.add_argument("--start-deg", default=",".join(str(x) for x in STOCK_START_DEG),
+                   help="six comma-separated angles [deg]")
+    p.add_argument("--servo-tau", type=float, default=0.0)
+    p.add_argument("--max-late", type=int, default=100)
+    p.add_argument("--duration", type=float, default=None)
+    p.add_argument("--control-stdio", action="store_true")
+    for k, t in _FAULTS.items():
+        p.add_argument("--" + k.replace("_", "-"), type=t, default=getattr(Faults(), k))
+    return p
+
+
+def _start(text: str | Sequence[float]) -> list[float]:
+    vals = [float(x) for x in (text.split(",") if isinstance(text, str) else text)]
+    if len(vals) != 6:
+        raise SystemExit(f"start_deg needs 6 values, got {vals}")
+    return vals
+
+
+def _run(cfg: dict, control=None, duration: float | None = None) -> dict:
+    sim = RsiSimulator((cfg["host"], cfg["port"]), mode=cfg["mode"], start_deg=_start(cfg["start_deg"]),
+                       bind=(cfg["bind_host"], cfg["bind_port"]), servo_tau=cfg["servo_tau"],
+                       max_late=cfg["max_late"], faults=Faults(**{k: cfg[k] for k in _FAULTS}))
+    try:
+        if control is not None:
+            control.send({"address": list(sim.address)})
+        return sim.run(duration, control=control)
+    finally:
+        sim.close()
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if "--no-ros" in argv:
+        a = _parser().parse_args(argv)
+        cfg = {k: getattr(a, k) for k in ("host", "port", "bind_host", "bind_port", "mode", "start_deg",
+                                           "servo_tau", "max_late", *_FAULTS)}
+        if a.control_stdio:
+            _run(cfg, StdioControl(), a.duration)
+        else:
+            print(json.dumps(_run(cfg, None, a.duration)), flush=True)
+        return
+    import threading
+
+    import rospy
+    rospy.init_node("kuka_rsi_simulator")
+    d = _parser().parse_args([])
+    cfg = {k: rospy.get_param("~" + k, getattr(d, k)) for k in
+           ("host", "port", "bind_host", "bind_port", "mode", "start_deg", "servo_tau", "max_late", *_FAULTS)}
+    stop = _Stop()
+    th = threading.Thread(target=lambda: stop.result.update(_run(cfg, stop)), daemon=True)
+    th.start()
+    rospy.loginfo("kuka_rsi_simulator: %s mode, sending to %s:%s", cfg["mode"], cfg["host"], cfg["port"])
+    rospy.on_shutdown(stop.set)
+    rospy.spin()
+    th.join(2.0)
+    rospy.loginfo("kuka_rsi_simulator: %s", json.dumps(stop.result))
+
+
+class _Stop:
+    """A control channel that only ever says "stop" (ROS shutdown)."""
+
+    def __init__(self):
+        self._flag = False
+        self.result: dict = {}
+
+    def set(self) -> None:
+        self._flag = True
+
+    def poll(self) -> bool:
+        return self._flag
+
+    def recv(self) -> list:
+        return ["stop"]
+
+    def send(self, obj) -> None:
+        pass
+
+
+if __name__ == "__main__":
+    main()

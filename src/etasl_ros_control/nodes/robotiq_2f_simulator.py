@@ -1,0 +1,107 @@
+"""Robotiq 2F gripper simulator as a process (Modbus TCP on 127.0.0.1, or RTU).
+
+Command line (works with and without ROS)::
+
+    robotiq_2f_simulator [--no-ros] [--transport tcp|rtu] [--port 502]
+        [--device PATH | --link PATH] [--baudrate 115200] [--unit 0]
+        [--activation-time 0.5] [--travel-time-slow 4.25] [--travel-time-fast 0.57]
+        [--object-at COUNTS]
+
+With ``--transport rtu`` and no ``--device`` a virtual null-modem (two
+pseudo-terminals) is created; the client-side path is printed and, with
+``--link``, symlinked. Once serving, one line ``READY tcp <port>`` or
+``READY rtu <client device>`` is printed on stdout.
+
+With ROS, the scene can move an object between the fingers:
+
+:ROS Topics:
+    - ``~object_position`` (std_msgs/Float64, counts 0..255): finger
+      position at which an object is touched; NaN or < 0 means no object.
+    - ``~mute`` (std_msgs/Bool): True stops answering Modbus requests.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import signal
+import sys
+import threading
+from typing import Optional
+
+from etasl_ros_control.devices.robotiq_sim import GripperModel, PtyNullModem, RobotiqSimulator
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="robotiq_2f_simulator", description=__doc__.splitlines()[0])
+    p.add_argument("--no-ros", action="store_true", help="run without a ROS master")
+    p.add_argument("--transport", choices=("tcp", "rtu"), default="tcp")
+    p.add_argument("--port", type=int, default=502, help="TCP port on 127.0.0.1 (0 = free)")
+    p.add_argument("--device", default="", help="serial device to serve on (rtu)")
+    p.add_argument("--link", default="", help="symlink to the client end of the null-modem (rtu)")
+    p.add_argument("--baudrate", type=int, default=115200)
+    p.add_argument("--unit", type=int, default=0, help="Modbus unit id answered (0 = any)")
+    p.add_argument("--activation-time", type=float, default=0.5, help="[s]")
+    p.add_argument("--travel-time-slow", type=float, default=4.25, help="full stroke at rSP 0 [s]")
+    p.add_argument("--travel-time-fast", type=float, default=0.57, help="full stroke at rSP 255 [s]")
+    p.add_argument("--object-at", type=float, default=None,
+                   help="finger position of an object between the fingers [counts]")
+    return p
+
+
+def main(argv: Optional[list] = None) -> None:
+    """Serve until SIGINT/SIGTERM (or ROS shutdown)."""
+    if argv is None:
+        argv = sys.argv[1:]
+    argv = [a for a in argv if ":=" not in a]  # ROS remappings
+    args = _parser().parse_args(argv)
+    obj = {"at": args.object_at}
+    model = GripperModel(args.activation_time, args.travel_time_slow, args.travel_time_fast,
+                         object_at=lambda: obj["at"])
+    sim = RobotiqSimulator(model, unit=args.unit)
+    modem: Optional[PtyNullModem] = None
+    done = threading.Event()
+    if args.no_ros:
+        signal.signal(signal.SIGINT, lambda *_: done.set())
+        signal.signal(signal.SIGTERM, lambda *_: done.set())
+    else:
+        import rospy
+        from std_msgs.msg import Bool, Float64
+        rospy.init_node("robotiq_2f_simulator", disable_signals=False)
+
+        def on_object(msg) -> None:
+            v = float(msg.data)
+            obj["at"] = None if (math.isnan(v) or v < 0) else min(v, 255.0)
+
+        def on_mute(msg) -> None:
+            sim.mute = bool(msg.data)
+
+        rospy.Subscriber("~object_position", Float64, on_object, queue_size=1)
+        rospy.Subscriber("~mute", Bool, on_mute, queue_size=1)
+        rospy.on_shutdown(done.set)
+    try:
+        if args.transport == "tcp":
+            port = sim.start_tcp(args.port)
+            ready = f"READY tcp {port}"
+        else:
+            device = args.device
+            client_end = ""
+            if not device:
+                modem = PtyNullModem()
+                device, client_end = modem.ends
+                if args.link:
+                    if os.path.lexists(args.link):
+                        os.unlink(args.link)
+                    os.symlink(client_end, args.link)
+                    client_end = args.link
+            sim.start_rtu(device, args.baudrate)
+            ready = f"READY rtu {client_end or device}"
+        print(ready, flush=True)
+        while not done.wait(0.2):
+            pass
+    finally:
+        sim.stop()
+        if modem is not None:
+            modem.close()
+            if args.link and os.path.islink(args.link):
+                os.unlink(args.link)

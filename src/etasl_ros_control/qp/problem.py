@@ -1,0 +1,397 @@
+"""Compile a TaskContext once into one numeric function that returns a cycle's QP.
+
+QP of one cycle (eTaSL form, x = [qdot_robot; qdot_feature; slack_soft_ineq])::
+
+    min 0.5 x^T H x + g^T x   s.t.  lb <= x <= ub,  lbA <= A x <= ubA
+
+- soft equality rows (priority 2, lower == upper) are eliminated into the
+  cost: their slack cost (reg + weight)/2 * (J x - b)^2 adds
+  (reg + weight) J^T J to H and -(reg + weight) J^T b to g (same optimum);
+- soft inequality rows keep a slack column: J x - s in [lb, ub];
+- hard rows (priority 0/1) are rows of A;
+- row bounds: law(target - expr) - d(expr - target)/dt (feed-forward of
+  moving targets), law = K e, clamp(K e, +-1.5) or the time-optimal
+  sign(e) min(vmax, K|e|, sqrt(2 amax |e|));
+- joint velocity bounds: velocity box, acceleration box around the previous
+  *command*, and a braking-distance bound v dt + v^2/(2 a) <= distance to the
+  position limit (recursively feasible with the acceleration box), all a
+  margin inside the hardware's limits;
+- inactive rows (group not active) get infinite bounds / zero weight, so a
+  group switch changes parameters only and never recompiles.
+
+All of H, g, A^T, bounds, monitor values, latch values, outputs and row
+values come out of one CasADi function (code-generated and cached when a C
+compiler is available) evaluated through preallocated buffers.
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import logging
+import os
+import shutil
+import subprocess
+import tempfile
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from ..control.joint_limits import JointLimitsArrays
+from ..exceptions import TaskDefinitionError
+from ..expressions import functions as _fn
+from ..task.context import TaskContext
+
+log = logging.getLogger(__name__)
+
+QP_INF = 1e30          # daqp's infinity; mapped per backend
+BIG = 1e9              # stands in for an absent limit inside the graph
+
+
+@dataclasses.dataclass
+class SolverConfig:
+    """Solver parameters.
+
+    Attributes:
+        backend: daqp (default), quadprog, osqp, proxqp, qpoases.
+        reg: regularisation of the velocities (H = reg * w_var) and added to slack costs.
+        K: default feedback gain [1/s].
+        controller: default law: proportional, proportional_saturated, time_optimal.
+        saturation: output clamp of proportional_saturated [task units/s].
+        max_velocity, max_acceleration: defaults of the time-optimal law per row.
+        velocity_margin, acceleration_margin: relative margins of the QP bounds inside the hardware limits.
+        position_margin: absolute margin inside the position limits [rad or m].
+        relax_weight: weight of hard rows when they are relaxed after an infeasible solve.
+        feasibility_tol: allowed bound violation of a backend's answer.
+        codegen: generate C code and load it (cached); False uses CasADi's VM.
+        cache_dir: where compiled tasks are kept (default ~/.cache/etasl_ros_control).
+    """
+
+    backend: str = "daqp"
+    reg: float = 1e-4
+    K: float = 4.0
+    controller: str = "proportional"
+    saturation: float = 1.5
+    max_velocity: float = 1.0
+    max_acceleration: float = 2.0
+    velocity_margin: float = 1e-6
+    acceleration_margin: float = 1e-6
+    position_margin: float = 1e-4
+    relax_weight: float = 1e6
+    feasibility_tol: float = 1e-6
+    codegen: bool = True
+    cache_dir: str | None = None
+
+
+@dataclasses.dataclass
+class Layout:
+    """Where things sit in the function's parameter vector and outputs."""
+
+    nq: int
+    nf: int
+    n_soft_eq: int
+    n_hard: int
+    n_soft_ineq: int
+    n: int
+    m: int
+    row_index: dict[str, np.ndarray]        # kind -> indices into ctx.rows
+    input_slices: dict[str, slice]
+    tstart_slice: slice
+    latch_slice: slice
+    act_slice: slice                        # one activity flag per row, in kind order (soft_eq, hard, soft_ineq)
+    mon_armed_slice: slice                  # monitor armed flags (state kept between cycles)
+    mon_act_slice: slice                    # monitor activity flags (from their groups)
+    n_params: int
+    n_outputs_flat: int
+    output_slices: dict[str, tuple[str, slice]]
+    groups: list[str]
+
+
+def _law(e: ca.SX, K: ca.SX, kind: str, cfg: SolverConfig, vmax: float | None, amax: float | None) -> ca.SX:
+    if kind == "proportional":
+        return K * e
+    if kind == "proportional_saturated":
+        return ca.fmin(cfg.saturation, ca.fmax(-cfg.saturation, K * e))
+    if kind == "time_optimal":
+        v = float(vmax if vmax is not None else cfg.max_velocity)
+        a = float(amax if amax is not None else cfg.max_acceleration)
+        ae = ca.fabs(e)
+        return ca.sign(e) * ca.fmin(v, ca.fmin(K * ae, ca.sqrt(2 * a * ae)))
+    raise TaskDefinitionError(f"unknown controller '{kind}'")
+
+
+def joint_velocity_bounds(q: ca.SX, qprev: ca.SX, limits: JointLimitsArrays, dt: float,
+                          cfg: SolverConfig) -> tuple[ca.SX, ca.SX]:
+    """Lower/upper velocity bounds [rad/s] for the next period (symbolic).
+
+    Velocity box, acceleration box around the previous command and the
+    braking bound v*dt + v^2/(2a) <= d (d: distance to the position limit
+    minus the margin); its root a*(sqrt(dt^2 + 2d/a) - dt) keeps the next
+    cycle feasible with the acceleration box (bound' >= v - a dt).
+    """
+    vmax = np.where(np.isfinite(limits.max_velocity), limits.max_velocity, BIG) * (1 - cfg.velocity_margin)
+    amax = np.where(np.isfinite(limits.max_acceleration), limits.max_acceleration, BIG) * (1 - cfg.acceleration_margin)
+    qmin = np.where(np.isfinite(limits.min_position), limits.min_position + cfg.position_margin, -BIG)
+    qmax = np.where(np.isfinite(limits.max_position), limits.max_position - cfg.position_margin, BIG)
+    vmax, amax, qmin, qmax = (ca.DM(x) for x in (vmax, amax, qmin, qmax))
+    acc_lo = qprev - amax * dt
+    acc_hi = qprev + amax * dt
+
+    def brake(d):  # d >= 0: largest v that can still stop within d
+        return amax * (ca.sqrt(dt * dt + 2 * ca.fmax(d, 0) / amax) - dt)
+    d_hi = qmax - q
+    d_lo = q - qmin
+    pos_hi = ca.if_else(d_hi >= 0, brake(d_hi), d_hi / dt)
+    pos_lo = ca.if_else(d_lo >= 0, -brake(d_lo), -d_lo / dt)
+    hi = ca.fmin(ca.fmin(vmax, acc_hi), pos_hi)
+    lo = ca.fmax(ca.fmax(-vmax, acc_lo), pos_lo)
+    # if position and acceleration disagree (already beyond a limit), the acceleration box wins
+    hi = ca.fmax(hi, ca.fmax(-vmax, acc_lo))
+    lo = ca.fmin(lo, ca.fmin(vmax, acc_hi))
+    return lo, hi
+
+
+def build_function(ctx: TaskContext, limits: JointLimitsArrays, dt: float,
+                   cfg: SolverConfig) -> tuple[ca.Function, Layout]:
+    """Symbolic construction of the cycle function (see module docstring)."""
+    nq, nf = len(ctx.joint_names), len(ctx.features)
+    if list(limits.names) != list(ctx.joint_names):
+        raise TaskDefinitionError(f"limits are for {limits.names}, the task's joints are {ctx.joint_names}")
+    q = ca.vertcat(*[v.sx for v in ctx.robot_variables]) if nq else ca.SX(0, 1)
+    f = ca.vertcat(*[fv.sym for fv in ctx.features]) if nf else ca.SX(0, 1)
+    t = ctx.time.sx
+    qprev = ca.SX.sym("qprev", nq)
+    xv = ca.vertcat(q, f)
+    nv = nq + nf
+
+    # parameters --------------------------------------------------------------
+    groups = list(ctx.groups)
+    gi = {g: i for i, g in enumerate(groups)}
+    in_syms, input_slices, k = [], {}, 0
+    for name, spec in ctx.inputs.items():
+        input_slices[name] = slice(k, k + spec.sym.numel())
+        in_syms.append(spec.sym)
+        k += spec.sym.numel()
+    tstart = ca.SX.sym("tstart", len(groups))
+    tstart_slice = slice(k, k + len(groups))
+    k += len(groups)
+    latch = ca.vertcat(*[l.sym for l in ctx.latches]) if ctx.latches else ca.SX(0, 1)
+    latch_slice = slice(k, k + len(ctx.latches))
+    k += len(ctx.latches)
+
+    rows = ctx.rows
+    kinds = {"soft_eq": [], "hard": [], "soft_ineq": []}
+    for i, r in enumerate(rows):
+        if r.priority in (0, 1):
+            kinds["hard"].append(i)
+        elif r.equality:
+            kinds["soft_eq"].append(i)
+        else:
+            kinds["soft_ineq"].append(i)
+    order = kinds["soft_eq"] + kinds["hard"] + kinds["soft_ineq"]
+    act = ca.SX.sym("act", len(order))
+    act_slice = slice(k, k + len(order))
+    k += len(order)
+    nmon = len(ctx.monitors)
+    mon_armed = ca.SX.sym("mon_armed", nmon)
+    mon_act = ca.SX.sym("mon_act", nmon)
+    mon_armed_slice = slice(k, k + nmon)
+    mon_act_slice = slice(k + nmon, k + 2 * nmon)
+    k += 2 * nmon
+    n_params = k
+    P = ca.vertcat(*in_syms, tstart, latch, act, mon_armed, mon_act) if n_params else ca.SX(0, 1)
+
+    # per-row expressions, with group-local time --------------------------------
+    def local(exprs: list[ca.SX], group: str) -> list[ca.SX]:
+        return ca.substitute(exprs, [t], [t - tstart[gi[group]]])
+
+    val, src, lo, hi, lo_t, hi_t, Ks = [], [], [], [], [], [], []
+    for i in order:
+        r = rows[i]
+        K = r.K if r.K is not None else ca.SX(cfg.K)
+        lower = r.lower if r.lower is not None else ca.SX(0)
+        upper = r.upper if r.upper is not None else ca.SX(0)
+        v, s, lw, up, K = local([r.value, r.jac_src, lower, upper, K], r.group)
+        val.append(v)
+        src.append(s)
+        lo.append(lw)
+        hi.append(up)
+        Ks.append(K)
+    V = ca.vertcat(*val) if val else ca.SX(0, 1)
+    S = ca.vertcat(*src) if src else ca.SX(0, 1)
+    J = ca.jacobian(S, xv) if src else ca.SX(0, nv)
+    dS = ca.jacobian(S, t) if src else ca.SX(0, 1)
+    b_lo, b_hi = [], []
+    for j, i in enumerate(order):
+        r = rows[i]
+        law = r.controller or cfg.controller
+        if r.equality:
+            b = _law(-V[j], Ks[j], law, cfg, r.max_velocity, r.max_acceleration) - dS[j]
+            b_lo.append(b)
+            b_hi.append(b)
+        else:
+            if r.lower is None:
+                b_lo.append(ca.SX(-QP_INF))
+            else:
+                b_lo.append(_law(lo[j] - V[j], Ks[j], law, cfg, r.max_velocity, r.max_acceleration)
+                            - (dS[j] - ca.jacobian(lo[j], t)))
+            if r.upper is None:
+                b_hi.append(ca.SX(QP_INF))
+            else:
+                b_hi.append(_law(hi[j] - V[j], Ks[j], law, cfg, r.max_velocity, r.max_acceleration)
+                            - (dS[j] - ca.jacobian(hi[j], t)))
+    nS, nH, nI = len(kinds["soft_eq"]), len(kinds["hard"]), len(kinds["soft_ineq"])
+    n = nv + nI
+    m = nH + nI
+
+    # cost -----------------------------------------------------------------
+    wvar = np.concatenate([np.ones(nq), [fv.weight for fv in ctx.features]]) * cfg.reg
+    Hv = ca.SX(ca.DM(np.diag(wvar))) if nv else ca.SX(0, 0)
+    gv = ca.SX.zeros(nv)
+    if nS:
+        w = ca.vertcat(*[act[j] * (rows[i].weight + cfg.reg) for j, i in enumerate(kinds["soft_eq"])])
+        JS = J[0:nS, :]
+        bS = ca.vertcat(*b_lo[0:nS])
+        WJ = JS * ca.repmat(w, 1, nv)
+        Hv = Hv + ca.mtimes(JS.T, WJ)
+        gv = gv - ca.mtimes(WJ.T, bS)
+    Hs = ca.SX(ca.DM(np.diag([rows[i].weight + cfg.reg for i in kinds["soft_ineq"]]))) if nI else ca.SX(0, 0)
+    H = ca.diagcat(Hv, Hs)
+    g = ca.vertcat(gv, ca.SX.zeros(nI))
+
+    # constraint rows --------------------------------------------------------
+    A_rows, lbA, ubA = [], [], []
+    for j in range(nS, nS + nH):
+        A_rows.append(ca.horzcat(J[j, :], ca.SX.zeros(1, nI)))
+        lbA.append(ca.if_else(act[j] > 0.5, b_lo[j], -QP_INF))
+        ubA.append(ca.if_else(act[j] > 0.5, b_hi[j], QP_INF))
+    for s, j in enumerate(range(nS + nH, nS + nH + nI)):
+        e = np.zeros(nI)
+        e[s] = -1.0
+        A_rows.append(ca.horzcat(J[j, :], ca.SX(ca.DM(e).T)))
+        lbA.append(ca.if_else(act[j] > 0.5, b_lo[j], -QP_INF))
+        ubA.append(ca.if_else(act[j] > 0.5, b_hi[j], QP_INF))
+    A = ca.vertcat(*A_rows) if A_rows else ca.SX(0, n)
+
+    # simple bounds ----------------------------------------------------------
+    qlo, qhi = joint_velocity_bounds(q, qprev, limits, dt, cfg) if nq else (ca.SX(0, 1), ca.SX(0, 1))
+    flo, fhi = [], []
+    for fv in ctx.features:
+        flo.append(ca.SX(-QP_INF) if fv.lower is None else (fv.lower - fv.sym) / dt)
+        fhi.append(ca.SX(QP_INF) if fv.upper is None else (fv.upper - fv.sym) / dt)
+    lb = ca.vertcat(qlo, *flo, -QP_INF * ca.SX.ones(nI), *lbA)
+    ub = ca.vertcat(qhi, *fhi, QP_INF * ca.SX.ones(nI), *ubA)
+
+    # monitors, latches, outputs ---------------------------------------------
+    mon = [local([mo.value], mo.group)[0] for mo in ctx.monitors]
+    # edge-triggered monitors: armed once inside [lower, upper]; fire on leaving it
+    fired, armed_next = [], []
+    for i, mo in enumerate(ctx.monitors):
+        inside = ca.logic_and(mon[i] >= (mo.lower if np.isfinite(mo.lower) else -QP_INF),
+                              mon[i] <= (mo.upper if np.isfinite(mo.upper) else QP_INF))
+        on = mon_act[i] > 0.5
+        fire = ca.logic_and(ca.logic_and(mon_armed[i] > 0.5, ca.logic_not(inside)), on)
+        fired.append(fire)
+        armed_next.append(ca.logic_and(ca.logic_or(mon_armed[i] > 0.5, inside), ca.logic_and(on, ca.logic_not(fire))))
+    mon_state = ca.vertcat(*fired, *armed_next) if nmon else ca.SX(0, 1)
+    lat = [local([l.expr], l.group)[0] for l in ctx.latches]
+    out_parts, output_slices, k = [], {}, 0
+    for name, (tname, flat) in ctx.outputs.items():
+        output_slices[name] = (tname, slice(k, k + flat.numel()))
+        out_parts.append(flat)
+        k += flat.numel()
+    outs = [ca.densify(H), ca.densify(g), ca.densify(A.T), ca.densify(lb), ca.densify(ub),
+            ca.vertcat(*mon) if mon else ca.SX(0, 1), ca.vertcat(*lat) if lat else ca.SX(0, 1),
+            ca.vertcat(*out_parts) if out_parts else ca.SX(0, 1), V, mon_state]
+    outs = _substitute_constants(outs)
+    fn = ca.Function("etasl_cycle", [q, f, t, qprev, P], [ca.densify(o) for o in outs],
+                     ["q", "f", "t", "qprev", "p"], ["H", "g", "AT", "lb", "ub", "mon", "latch", "out", "rows", "mon_state"])
+    row_index = {kname: np.array(ix, dtype=int) for kname, ix in kinds.items()}
+    layout = Layout(nq, nf, nS, nH, nI, n, m, row_index, input_slices, tstart_slice, latch_slice, act_slice,
+                    mon_armed_slice, mon_act_slice, n_params, k, output_slices, groups)
+    return fn, layout
+
+
+def _substitute_constants(outs: list[ca.SX]) -> list[ca.SX]:
+    """Replace make_constant symbols by their expressions (after differentiation)."""
+    subs = _fn.CONST_SUBS
+    if not subs:
+        return outs
+    syms = [s for s, _ in subs]
+    exprs = [e for _, e in subs]
+    for _ in range(len(subs) + 1):
+        if not any(ca.depends_on(o, s) for o in outs for s in syms if o.numel() and s.numel()):
+            break
+        outs = ca.substitute(outs, syms, exprs)
+    return outs
+
+
+# code generation and cache ----------------------------------------------------
+def _cache_dir(cfg: SolverConfig) -> str:
+    d = cfg.cache_dir or os.environ.get("ETASL_CACHE_DIR") or os.path.join(
+        os.path.expanduser("~"), ".cache", "etasl_ros_control")
+    os.makedirs(d, exist_ok=True)
+    return d
+
+
+def compile_function(fn: ca.Function, cfg: SolverConfig) -> ca.Function:
+    """C code generation + gcc, cached by the function's content; VM fallback."""
+    if not cfg.codegen:
+        return fn
+    cc = shutil.which("gcc") or shutil.which("cc")
+    if cc is None:
+        log.warning("no C compiler found: using CasADi's virtual machine (slower)")
+        return fn
+    key = hashlib.sha1(fn.serialize().encode() + ca.__version__.encode()).hexdigest()[:20]
+    d = _cache_dir(cfg)
+    so = os.path.join(d, f"etasl_{key}.so")
+    if not os.path.exists(so):
+        with tempfile.TemporaryDirectory(dir=d) as tmp:
+            cfile = os.path.join(tmp, f"etasl_{key}.c")
+            cg = ca.CodeGenerator(f"etasl_{key}.c", {"with_header": False})
+            cg.add(fn)
+            cg.generate(tmp + os.sep)
+            tmp_so = os.path.join(tmp, "out.so")
+            r = subprocess.run([cc, "-O1", "-fPIC", "-shared", cfile, "-o", tmp_so, "-lm"],
+                               capture_output=True, text=True)
+            if r.returncode != 0:
+                log.warning("C compilation of the task failed (%s): using CasADi's VM", r.stderr[-400:])
+                return fn
+            os.replace(tmp_so, so)  # atomic: concurrent starts never load a half-written file
+    try:
+        return ca.external(fn.name(), so)
+    except RuntimeError as e:
+        log.warning("loading compiled task failed (%s): using CasADi's VM", e)
+        return fn
+
+
+class Evaluator:
+    """Calls the cycle function through preallocated numpy buffers (no allocation per call)."""
+
+    def __init__(self, fn: ca.Function, layout: Layout):
+        self.fn = fn
+        L = layout
+        self.q = np.zeros(L.nq)
+        self.f = np.zeros(L.nf)
+        self.t = np.zeros(1)
+        self.qprev = np.zeros(L.nq)
+        self.p = np.zeros(L.n_params)
+        self.H = np.zeros((L.n, L.n))
+        self.g = np.zeros(L.n)
+        self.A = np.zeros((L.m, L.n))    # C order: the F-ordered A^T output is A row-major
+        self.lb = np.zeros(L.n + L.m)
+        self.ub = np.zeros(L.n + L.m)
+        self.mon = np.zeros(fn.size1_out(5))
+        self.latch = np.zeros(fn.size1_out(6))
+        self.out = np.zeros(fn.size1_out(7))
+        self.rows = np.zeros(fn.size1_out(8))
+        self.mon_state = np.zeros(fn.size1_out(9))
+        self._buf, self._call = fn.buffer()
+        for i, a in enumerate((self.q, self.f, self.t, self.qprev, self.p)):
+            self._buf.set_arg(i, memoryview(a))
+        for i, a in enumerate((self.H, self.g, self.A, self.lb, self.ub, self.mon, self.latch, self.out,
+                               self.rows, self.mon_state)):
+            self._buf.set_res(i, memoryview(a.reshape(-1)))
+
+    def __call__(self) -> None:
+        self._call()

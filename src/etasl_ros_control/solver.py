@@ -1,0 +1,413 @@
+"""The eTaSL-style solver: one QP per control cycle for joint (and feature) velocities.
+
+Usage::
+
+    solver = TaskSolver(ctx, limits, dt=0.004)
+    solver.start(q0, time=0.0)        # latch, feature initialisation
+    status = solver.update(q, time)    # -> solver.qdot [rad/s] for the next period
+
+Not thread-safe: the controller calls it from the real-time loop only and
+stages inputs/commands from other threads itself.
+"""
+from __future__ import annotations
+
+import enum
+import logging
+import re
+from typing import Any, Sequence
+
+import daqp
+import numpy as np
+
+from .control.joint_limits import JointLimitsArrays
+from .exceptions import InputError, TaskDefinitionError
+from .qp.backends import make_backend
+from .qp.problem import QP_INF, Evaluator, SolverConfig, build_function, compile_function
+from .task.context import TaskContext
+from .task.values import flatten_value
+
+log = logging.getLogger(__name__)
+
+__all__ = ["StepStatus", "SolverConfig", "TaskSolver", "parse_activate_cmd"]
+
+
+class StepStatus(enum.IntEnum):
+    OK = 0        #: solved
+    RELAXED = 1   #: hard rows could not be met inside the limits; solved with them as heavy soft rows
+    FAILED = 2    #: no valid solution: ``qdot`` is a braking step within the acceleration limits
+
+
+_SPLIT = re.compile(r"[,;\s]+")
+
+
+def parse_activate_cmd(cmd: str, groups: Sequence[str]) -> tuple[list[tuple[str, list[str]]], str]:
+    """Parse an activate_cmd string into operations.
+
+    Tokens are separated by ``,``, ``;`` or white space: ``+name`` activates
+    (and resets the group's start time), ``-name`` deactivates, ``-prefix*``
+    deactivates every group whose name starts with prefix. Names may omit the
+    leading ``global.``.
+
+    Returns:
+        (ops, error): ops is a list of ("+"|"-", [group, ...]); error is "" when
+        the whole command is valid, else the reason (and ops must not be applied).
+    """
+    ops: list[tuple[str, list[str]]] = []
+    if not isinstance(cmd, str):
+        return [], f"command must be a string, got {type(cmd).__name__}"
+    known = set(groups)
+
+    def full(name: str) -> str:
+        return name if name == "global" or name.startswith("global.") else "global." + name
+    for tok in _SPLIT.split(cmd.strip()):
+        if not tok:
+            continue
+        sign, name = tok[0], tok[1:]
+        if sign not in "+-":
+            return [], f"bad token '{tok}': must start with '+' or '-'"
+        if not name:
+            return [], f"bad token '{tok}': no group name"
+        if name.endswith("*"):
+            if sign == "+" or "*" in name[:-1]:
+                return [], f"bad token '{tok}': a trailing '*' is only allowed with '-'"
+            prefix = name[:-1]
+            cands = [g for g in groups if g != "global" and (g.startswith(prefix) or g.startswith(full(prefix)))]
+            ops.append(("-", cands))
+            continue
+        if "*" in name:
+            return [], f"bad token '{tok}': '*' only at the end"
+        g = full(name)
+        if g not in known:
+            return [], f"unknown group '{name}' in '{tok}'"
+        if g == "global":
+            if sign == "-":
+                return [], "group 'global' is always active"
+            continue
+        ops.append((sign, [g]))
+    return ops, ""
+
+
+class TaskSolver:
+    """Compiles a TaskContext and solves its QP each cycle.
+
+    Args:
+        ctx: the task specification.
+        limits: joint limits in the context's joint order (the hardware uses the same data).
+        dt: control period [s].
+        config: solver parameters.
+    """
+
+    def __init__(self, ctx: TaskContext, limits: JointLimitsArrays, dt: float = 0.004,
+                 config: SolverConfig | None = None):
+        self.ctx = ctx
+        self.config = cfg = config or SolverConfig()
+        if cfg.controller not in ("proportional", "proportional_saturated", "time_optimal"):
+            raise TaskDefinitionError(f"unknown controller '{cfg.controller}'; valid: proportional, "
+                                      "proportional_saturated, time_optimal")
+        if not dt > 0:
+            raise TaskDefinitionError(f"dt must be > 0, got {dt}")
+        self.dt = float(dt)
+        self.limits = limits
+        fn, L = build_function(ctx, limits, self.dt, cfg)
+        self.layout = L
+        self.fn = compile_function(fn, cfg)
+        self.ev = Evaluator(self.fn, L)
+        self.backend = make_backend(cfg.backend, L.n, L.m)
+        nq = L.nq
+        self.nq, self.nf = nq, L.nf
+        self.qdot = np.zeros(nq)
+        self.fdot = np.zeros(L.nf)
+        self.features = np.array([fv.initial for fv in ctx.features])
+        # inputs
+        self.input_types = {n: s.type for n, s in ctx.inputs.items()}
+        self.output_types = {n: t for n, (t, _) in L.output_slices.items()}
+        for n, s in ctx.inputs.items():
+            self.ev.p[L.input_slices[n]] = s.default
+        # groups
+        self.groups = list(L.groups)
+        gidx = {g: i for i, g in enumerate(self.groups)}
+        order = np.concatenate([L.row_index["soft_eq"], L.row_index["hard"], L.row_index["soft_ineq"]]).astype(int)
+        self._row_order = order
+        self._row_group = np.array([gidx[ctx.rows[i].group] for i in order], dtype=int)
+        self._group_active = np.zeros(len(self.groups), dtype=bool)
+        self._group_active[gidx["global"]] = True
+        self._mon_group = np.array([gidx[m.group] for m in ctx.monitors], dtype=int)
+        nmon = len(ctx.monitors)
+        self._mon_armed = self.ev.p[L.mon_armed_slice]      # views into the parameter vector
+        self._mon_fired = self.ev.mon_state[:nmon]
+        self._mon_armed_next = self.ev.mon_state[nmon:]
+        self._latch_group = np.array([gidx[l.group] for l in ctx.latches], dtype=int)
+        self._latch_sign = np.array([l.mode == "sign" for l in ctx.latches], dtype=bool)
+        self._act_dirty = True
+        self.groups_version = 0
+        self.events: list[str] = []
+        self.last_error = ""
+        self.time = 0.0
+        self._t0 = 0.0
+        self._started = False
+        self.stats = {"cycles": 0, "failed_solves": 0, "relaxed_solves": 0, "consecutive_failures": 0,
+                      "monitor_events": 0, "group_switches": 0, "init_iterations": 0}
+        # bounds-check scratch
+        n, m = L.n, L.m
+        self._Ax = np.zeros(m)
+        self._violA = np.zeros(m)
+        self._viol = np.zeros(n)
+        self._lbx, self._ubx = self.ev.lb[:n], self.ev.ub[:n]
+        self._lbA, self._ubA = self.ev.lb[n:], self.ev.ub[n:]
+        self._lbq, self._ubq = self.ev.lb[:nq], self.ev.ub[:nq]
+        self._xq = self.backend.x[:nq]
+        self._xf = self.backend.x[nq:nq + L.nf]
+        self._vmax_qp = np.where(np.isfinite(limits.max_velocity), limits.max_velocity, 1e9) * (1 - cfg.velocity_margin)
+        self._amax_qp = np.where(np.isfinite(limits.max_acceleration), limits.max_acceleration, 1e9) * \
+            (1 - cfg.acceleration_margin)
+        self.last_group_switch_cycle = -1
+
+    # inputs / outputs ------------------------------------------------------
+    def set_input(self, name: str, value: Any) -> None:
+        """Set a task input; raises InputError (the previous value is kept)."""
+        t = self.input_types.get(name)
+        if t is None:
+            raise InputError(f"unknown input '{name}'; inputs: {', '.join(self.input_types) or '(none)'}")
+        flat = flatten_value(t, value, name)
+        self.ev.p[self.layout.input_slices[name]] = flat
+
+    def get_input(self, name: str) -> np.ndarray:
+        return self.ev.p[self.layout.input_slices[name]].copy()
+
+    def output(self, name: str) -> np.ndarray:
+        """Flat value of output ``name`` from the last evaluation (a copy)."""
+        _, sl = self.layout.output_slices[name]
+        return self.ev.out[sl].copy()
+
+    @property
+    def outputs(self) -> dict[str, np.ndarray]:
+        return {n: self.ev.out[sl].copy() for n, (_, sl) in self.layout.output_slices.items()}
+
+    @property
+    def row_values(self) -> np.ndarray:
+        """Constraint row values (expr - target for equalities) in ``ctx.rows`` order."""
+        out = np.empty(len(self._row_order))
+        out[self._row_order] = self.ev.rows
+        return out
+
+    @property
+    def monitor_values(self) -> np.ndarray:
+        return self.ev.mon.copy()
+
+    # groups -----------------------------------------------------------------
+    @property
+    def active_groups(self) -> list[str]:
+        return [g for g, a in zip(self.groups, self._group_active) if a]
+
+    def check_cmd(self, cmd: str) -> tuple[bool, str]:
+        """Validate an activate_cmd string without applying it."""
+        _, err = parse_activate_cmd(cmd, self.groups)
+        return (err == ""), err
+
+    def activate_cmd(self, cmd: str) -> tuple[bool, str]:
+        """Apply an activate_cmd string now; on any bad token nothing changes."""
+        ops, err = parse_activate_cmd(cmd, self.groups)
+        if err:
+            return False, err
+        self._apply(ops)
+        return True, ""
+
+    def _apply(self, ops: list[tuple[str, list[str]]]) -> None:
+        gidx = {g: i for i, g in enumerate(self.groups)}
+        changed = False
+        for sign, names in ops:
+            for g in names:
+                i = gidx[g]
+                if sign == "+":
+                    self.ev.p[self.layout.tstart_slice.start + i] = self.time
+                    self._latch(i)
+                    self._mon_armed[self._mon_group == i] = 0.0
+                    changed = changed or not self._group_active[i]
+                    self._group_active[i] = True
+                elif self._group_active[i]:
+                    self._group_active[i] = False
+                    changed = True
+        self._act_dirty = True
+        if changed:
+            self.groups_version += 1
+            self.stats["group_switches"] += 1
+            self.last_group_switch_cycle = self.stats["cycles"]
+
+    def _latch(self, group_index: int) -> None:
+        sel = np.nonzero(self._latch_group == group_index)[0]
+        if sel.size == 0:
+            return
+        vals = self.ev.latch[sel]
+        vals = np.where(self._latch_sign[sel], np.where(vals >= 0, 1.0, -1.0), vals)
+        self.ev.p[self.layout.latch_slice.start + sel] = vals
+
+    def _write_activity(self) -> None:
+        self.ev.p[self.layout.act_slice] = self._group_active[self._row_group]
+        self.ev.p[self.layout.mon_act_slice] = self._group_active[self._mon_group]
+        self._act_dirty = False
+
+    # lifecycle ----------------------------------------------------------------
+    def reset(self, prev_qdot: np.ndarray | None = None) -> None:
+        """Forget the warm start and the previous command (e.g. RSI reconnect)."""
+        self.backend.reset()
+        self.qdot[:] = 0.0 if prev_qdot is None else prev_qdot
+
+    def start(self, q: np.ndarray, time: float = 0.0, init_horizon: float = 10.0,
+              init_tol: float = 1e-4) -> None:
+        """Start at joint positions ``q`` [rad]: task time 0, latches, feature initialisation.
+
+        The initialisation converges the feature variables with the robot held
+        still (eTaSL: 10 s horizon, dt, until |feature velocity| < 1e-4).
+        """
+        self._t0 = float(time)
+        self.time = 0.0
+        self.reset()
+        self.ev.q[:] = q
+        self.ev.t[0] = 0.0
+        self.ev.qprev[:] = 0.0
+        self.ev.f[:] = self.features
+        if self._act_dirty:
+            self._write_activity()
+        self.ev()
+        for i, a in enumerate(self._group_active):
+            if a:
+                self._latch(i)
+        if self.nf:
+            self._initialize_features(q, init_horizon, init_tol)
+        self._mon_armed[:] = 0.0
+        self._started = True
+
+    def _initialize_features(self, q: np.ndarray, horizon: float, tol: float) -> None:
+        nq = self.nq
+        it = 0
+        for it in range(int(horizon / self.dt)):
+            self.ev.f[:] = self.features
+            self.ev()
+            self.ev.lb[:nq] = 0.0
+            self.ev.ub[:nq] = 0.0
+            if not self.backend.solve(self.ev.H, self.ev.g, self.ev.A, self.ev.lb, self.ev.ub):
+                self.last_error = "feature initialisation: QP failed"
+                break
+            fd = self.backend.x[nq:nq + self.nf]
+            self.features += fd * self.dt
+            if np.max(np.abs(fd)) < tol:
+                break
+        self.stats["init_iterations"] = it + 1
+        self.backend.reset()
+
+    # the cycle ----------------------------------------------------------------
+    def update(self, q: np.ndarray, time: float) -> StepStatus:
+        """Solve one cycle at joint positions ``q`` [rad] and ROS time ``time`` [s].
+
+        Fills ``qdot`` (command for the next period), ``events`` (e_event
+        payloads of monitors that fired; monitor-triggered switches are applied
+        before returning), ``outputs``. Never raises on numeric failure.
+        """
+        ev = self.ev
+        self.time = float(time) - self._t0
+        ev.q[:] = q
+        ev.t[0] = self.time
+        ev.qprev[:] = self.qdot
+        ev.f[:] = self.features
+        if self._act_dirty:
+            self._write_activity()
+        ev()
+        self.stats["cycles"] += 1
+        status = StepStatus.OK
+        if not self._solve_checked():
+            if self.layout.n_hard and self._solve_relaxed():
+                status = StepStatus.RELAXED
+                self.stats["relaxed_solves"] += 1
+            else:
+                status = StepStatus.FAILED
+        if status == StepStatus.FAILED:
+            self.stats["failed_solves"] += 1
+            self.stats["consecutive_failures"] += 1
+            self.last_error = self._failure_reason()
+            self.brake_step()
+            self.fdot[:] = 0.0
+        else:
+            self.stats["consecutive_failures"] = 0
+            # answers within tolerance are clipped onto the bounds the hardware also knows
+            np.clip(self._xq, self._lbq, self._ubq, out=self.qdot)
+            if self.nf:
+                self.fdot[:] = self._xf
+                self.features += self.fdot * self.dt
+        self._monitors()
+        return status
+
+    def _solve_checked(self) -> bool:
+        ev = self.ev
+        if not self.backend.solve(ev.H, ev.g, ev.A, ev.lb, ev.ub):
+            return False
+        x = self.backend.x
+        tol = self.config.feasibility_tol
+        d = self._viol
+        # NaN makes the maxima NaN, and "not (NaN <= tol)" rejects it
+        np.subtract(self._lbx, x, out=d)
+        ok = d.max() <= tol
+        np.subtract(x, self._ubx, out=d)
+        ok = ok and d.max() <= tol
+        if ok and self.layout.m:
+            np.dot(ev.A, x, out=self._Ax)
+            np.subtract(self._lbA, self._Ax, out=self._violA)
+            ok = self._violA.max() <= tol
+            np.subtract(self._Ax, self._ubA, out=self._violA)
+            ok = ok and self._violA.max() <= tol
+        if not ok:
+            self.backend.reset()
+        return bool(ok)
+
+    def _solve_relaxed(self) -> bool:
+        """Hard rows as heavy soft rows (slack per hard row); limits stay hard."""
+        ev, L = self.ev, self.layout
+        n, m, nH = L.n, L.m, L.n_hard
+        H2 = np.zeros((n + nH, n + nH))
+        H2[:n, :n] = ev.H
+        H2[n:, n:] = np.eye(nH) * self.config.relax_weight
+        g2 = np.concatenate([ev.g, np.zeros(nH)])
+        A2 = np.zeros((m, n + nH))
+        A2[:, :n] = ev.A
+        A2[:nH, n:] = -np.eye(nH)
+        lb2 = np.concatenate([ev.lb[:n], -QP_INF * np.ones(nH), ev.lb[n:]])
+        ub2 = np.concatenate([ev.ub[:n], QP_INF * np.ones(nH), ev.ub[n:]])
+        x, _, flag, _ = daqp.solve(H2, g2, A2, ub2, lb2)
+        if flag < 1 or not np.all(np.isfinite(x)):
+            return False
+        tol = self.config.feasibility_tol
+        if np.any(x[:n] < ev.lb[:n] - tol) or np.any(x[:n] > ev.ub[:n] + tol):
+            return False
+        self.backend.x[:] = x[:n]
+        self.backend.reset()
+        return True
+
+    def _failure_reason(self) -> str:
+        names = [self.ctx.rows[self._row_order[j]].name for j in
+                 range(self.layout.n_soft_eq, self.layout.n_soft_eq + self.layout.n_hard)
+                 if self._group_active[self._row_group[j]]]
+        what = f"; active hard constraints: {', '.join(names[:8])}" if names else ""
+        return f"QP failed (backend {self.backend.name}, status {self.backend.status}){what}"
+
+    def brake_step(self, q: np.ndarray | None = None) -> None:
+        """Next braking step from the previous command within the acceleration limits."""
+        step = self._amax_qp * self.dt
+        np.clip(0.0, self.qdot - step, self.qdot + step, out=self.qdot)
+
+    def _monitors(self) -> None:
+        """Edge detection ran inside the compiled function; here: keep state, fire events."""
+        if self.events:
+            self.events.clear()
+        if not self._mon_fired.size:
+            return
+        self._mon_armed[:] = self._mon_armed_next
+        if not self._mon_fired.any():
+            return
+        for i in np.nonzero(self._mon_fired)[0]:
+            mo = self.ctx.monitors[i]
+            payload = mo.argument if mo.argument else mo.actionname
+            self.events.append(payload)
+            self.stats["monitor_events"] += 1
+            if mo.argument:
+                ops, err = parse_activate_cmd(mo.argument, self.groups)
+                if not err and ops:
+                    self._apply(ops)

@@ -1,0 +1,79 @@
+"""Numeric values of task inputs: validation and the flat layout the solver uses.
+
+Flat layouts (as ``Expr.flat()``): Scalar [v]; Vector [x y z]; Rotation
+column-major R (9); Frame column-major R (9) then p (3); Twist [v; w];
+Wrench [f; t]. Units SI (m, rad, N, N m).
+"""
+from __future__ import annotations
+
+import math
+import numbers
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import InputError
+
+ORTHONORMAL_TOL = 1e-6
+
+
+def default_value(type_name: str) -> np.ndarray:
+    """Zero / identity in flat layout."""
+    if type_name == "Rotation":
+        return np.eye(3).ravel(order="F").copy()
+    if type_name == "Frame":
+        return np.concatenate([np.eye(3).ravel(order="F"), np.zeros(3)])
+    return np.zeros({"Scalar": 1, "Vector": 3, "Twist": 6, "Wrench": 6}[type_name])
+
+
+def _check_rotation(R: np.ndarray, name: str) -> None:
+    err = np.abs(R.T @ R - np.eye(3)).max()
+    if err > ORTHONORMAL_TOL or np.linalg.det(R) < 0:
+        raise InputError(f"input '{name}': not a rotation matrix (|R^T R - I| = {err:.2e}, det {np.linalg.det(R):.3f})")
+
+
+def flatten_value(type_name: str, value: Any, name: str = "?") -> np.ndarray:
+    """Validate ``value`` for an input of ``type_name`` and return it in flat layout.
+
+    Accepted: Scalar: a real number; Vector: 3 numbers; Rotation: 3x3 array;
+    Frame: 4x4 homogeneous array or (R 3x3, p 3) tuple; Twist/Wrench: 6 numbers
+    [linear; angular] / [force; torque].
+
+    Raises:
+        InputError: wrong shape/type, NaN or inf, a non-orthonormal rotation.
+    """
+    try:
+        if type_name == "Scalar":
+            if isinstance(value, bool) or not isinstance(value, (numbers.Real, np.floating, np.ndarray)):
+                raise InputError(f"input '{name}': expected a number for a Scalar, got {type(value).__name__}")
+            out = np.asarray(value, dtype=float).reshape(1)
+        elif type_name == "Vector":
+            out = np.asarray(value, dtype=float).reshape(3)
+        elif type_name == "Rotation":
+            R = np.asarray(value, dtype=float).reshape(3, 3)
+            if np.all(np.isfinite(R)):
+                _check_rotation(R, name)
+            out = R.ravel(order="F")
+        elif type_name == "Frame":
+            if isinstance(value, tuple) and len(value) == 2:
+                R = np.asarray(value[0], dtype=float).reshape(3, 3)
+                p = np.asarray(value[1], dtype=float).reshape(3)
+            else:
+                T = np.asarray(value, dtype=float).reshape(4, 4)
+                R, p = T[:3, :3], T[:3, 3]
+            if np.all(np.isfinite(R)):
+                _check_rotation(R, name)
+            out = np.concatenate([R.ravel(order="F"), p])
+        elif type_name in ("Twist", "Wrench"):
+            out = np.asarray(value, dtype=float).reshape(6)
+        else:
+            raise InputError(f"input '{name}': unknown type '{type_name}'")
+    except (ValueError, TypeError) as e:
+        raise InputError(f"input '{name}': value does not fit a {type_name}: {e}") from None
+    if not np.all(np.isfinite(out)):
+        raise InputError(f"input '{name}': value has NaN or inf")
+    return out
+
+
+def is_finite_number(x: Any) -> bool:
+    return isinstance(x, numbers.Real) and math.isfinite(float(x))

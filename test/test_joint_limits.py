@@ -1,0 +1,153 @@
+"""Joint limits: shipped YAML with flags, flagless thesis file (warning), URDF fallback,
+saturation semantics, and the loop's enforcement (limits never exceeded)."""
+from __future__ import annotations
+
+import logging
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from etasl_ros_control.control.control_loop import LimitEnforcer
+from etasl_ros_control.control.controller_manager import ControllerManager
+from etasl_ros_control.control.control_loop import ControlLoop
+from etasl_ros_control.control.hardware_interface import VELOCITY_JOINT_INTERFACE
+from etasl_ros_control.control.joint_limits import (JointLimitsArrays, VelocityJointSaturation,
+                                                    limits_from_dict, load_joint_limits)
+from etasl_ros_control.exceptions import JointLimitsError
+from etasl_ros_control.hardware.integrator import IntegratorHW
+
+REPO = Path(__file__).resolve().parents[1]
+JOINTS = [f"joint_a{i}" for i in range(1, 7)]
+LISTING_7_1 = [0.6283185307179586, 0.5235987755982989, 0.6283185307179586, 0.6649704450098396,
+               0.6771877497737998, 1.0733774899765127]
+URDF_POS_DEG = [(-170, 170), (-190, 45), (-120, 156), (-185, 185), (-120, 120), (-350, 350)]
+URDF_VMAX_DEG = [360, 300, 360, 381, 388, 615]
+
+
+def kr6_urdf() -> str:
+    """Minimal KR6 R900 URDF from interfaces.md's table."""
+    xyz = ["0 0 0.400", "0.025 0 0", "0.455 0 0", "0 0 0.035", "0.420 0 0", "0.080 0 0"]
+    axis = ["0 0 -1", "0 1 0", "0 1 0", "-1 0 0", "0 1 0", "-1 0 0"]
+    links = "".join(f'<link name="link_{i}"/>' for i in range(1, 7))
+    joints = ""
+    for i in range(6):
+        parent = "base_link" if i == 0 else f"link_{i}"
+        lo, hi = (math.radians(a) for a in URDF_POS_DEG[i])
+        joints += (f'<joint name="joint_a{i+1}" type="revolute"><origin xyz="{xyz[i]}" rpy="0 0 0"/>'
+                   f'<parent link="{parent}"/><child link="link_{i+1}"/><axis xyz="{axis[i]}"/>'
+                   f'<limit lower="{lo}" upper="{hi}" effort="0" velocity="{math.radians(URDF_VMAX_DEG[i])}"/>'
+                   f'</joint>')
+    return f'<robot name="kr6"><link name="base_link"/>{links}{joints}</robot>'
+
+
+def test_shipped_yaml_has_flags_and_thesis_values(caplog):
+    with caplog.at_level(logging.WARNING):
+        lim = load_joint_limits(JOINTS, yaml_path=str(REPO / "config/joint_limits.yaml"))
+    assert not [r for r in caplog.records if "flags" in r.getMessage()]
+    for l, v, (lo, hi) in zip(lim, LISTING_7_1, URDF_POS_DEG):
+        assert l.has_velocity_limits and l.max_velocity == v
+        assert l.has_acceleration_limits and l.max_acceleration == 10.0
+        assert l.has_position_limits and l.min_position == pytest.approx(math.radians(lo))
+        assert l.max_position == pytest.approx(math.radians(hi))
+        assert not l.has_jerk_limits and not l.has_effort_limits
+
+
+def test_flagless_thesis_file_warns_and_loads(caplog):
+    with caplog.at_level(logging.WARNING):
+        lim = load_joint_limits(JOINTS, yaml_path=str(REPO / "config/joint_limits_thesis.yaml"),
+                                urdf_xml=kr6_urdf())
+    assert len([r for r in caplog.records if "no has_*_limits flags" in r.getMessage()]) == 6
+    assert [l.max_velocity for l in lim] == LISTING_7_1
+    # position limits come from the URDF fallback
+    assert lim[1].has_position_limits and lim[1].max_position == pytest.approx(math.radians(45))
+
+
+def test_flag_false_ignores_value_as_ros_control():
+    lim = limits_from_dict({"joint_a1": {"has_velocity_limits": False, "max_velocity": 1.0}}, ["joint_a1"])
+    assert not lim[0].has_velocity_limits
+
+
+def test_urdf_fallback_only():
+    lim = load_joint_limits(JOINTS, urdf_xml=kr6_urdf())
+    assert lim[5].max_velocity == pytest.approx(math.radians(615))
+    assert lim[0].min_position == pytest.approx(math.radians(-170))
+    assert not lim[0].has_acceleration_limits
+
+
+def test_bad_spec_names_the_joint():
+    with pytest.raises(JointLimitsError, match="joint_a2"):
+        limits_from_dict({"joint_a2": {"has_velocity_limits": True, "max_velocity": -1.0}}, ["joint_a2"])
+    with pytest.raises(JointLimitsError, match="no joint limits"):
+        load_joint_limits(JOINTS)
+
+
+def test_saturation_semantics():
+    arr = JointLimitsArrays(["a"], np.array([-1.0]), np.array([1.0]), np.array([1.0]), np.array([10.0]))
+    sat = VelocityJointSaturation(arr)
+    cmd = np.array([5.0])
+    assert sat.enforce(cmd, 0.01) == 1 and cmd[0] == pytest.approx(0.1)   # prev 0 + amax*dt
+    cmd[:] = 0.15
+    assert sat.enforce(cmd, 0.01) == 0 and cmd[0] == 0.15                  # within limits: untouched
+    for _ in range(20):
+        cmd[:] = 5.0
+        sat.enforce(cmd, 0.01)
+    assert cmd[0] == 1.0                                                    # capped at vmax
+    assert sat.events == 21
+    with pytest.raises(JointLimitsError, match="velocity limit"):
+        VelocityJointSaturation(JointLimitsArrays(["a"], np.array([-1.0]), np.array([1.0]),
+                                                  np.array([np.inf]), np.array([10.0])))
+
+
+class ConstVel:
+    """Minimal controller pushing a constant velocity on all joints."""
+
+
+def test_loop_never_exceeds_limits_and_brakes_unclaimed_joints():
+    from etasl_ros_control.control.controller_base import ControllerBase
+
+    class Push(ControllerBase):
+        def init(self, hw, params, env):
+            self.cmd = hw.get(VELOCITY_JOINT_INTERFACE)
+            self.claimed = [(VELOCITY_JOINT_INTERFACE, list(hw.joint_names))]
+            return True
+
+        def update(self, time, period):
+            self.cmd.command[:] = 3.0 * np.sin(7.0 * time + np.arange(6))  # far above the limits
+
+    from etasl_ros_control.control.controller_manager import ControllerRegistry
+    reg = ControllerRegistry()
+    reg.register("t/Push", Push)
+    lim = JointLimitsArrays.from_limits(load_joint_limits(JOINTS, yaml_path=str(REPO / "config/joint_limits.yaml")))
+    hw = IntegratorHW(JOINTS, realtime=False)
+    hw.init()
+    cm = ControllerManager(hw, {"p": {"type": "t/Push"}}.get, registry=reg)
+    loop = ControlLoop(hw, cm, lim)
+    assert cm.load_controller("p") and cm.switch_controller(["p"], [], 2)
+    prev_v = np.zeros(6)
+    for k in range(2000):
+        loop.step()
+        v = hw.velocity.copy()
+        assert np.all(np.abs(v) <= lim.max_velocity + 1e-12)
+        assert np.all(np.abs(v - prev_v) <= lim.max_acceleration * 0.004 + 1e-9)
+        assert np.all(hw.position >= lim.min_position - 1e-9) and np.all(hw.position <= lim.max_position + 1e-9)
+        prev_v = v
+        if k == 1000:
+            assert cm.switch_controller([], ["p"], 2)      # unclaimed: braking, never a jump
+    assert np.allclose(hw.velocity, 0.0)
+    assert loop.enforcer.saturation_events > 0
+
+
+def test_position_guard_stops_at_limit():
+    lim = JointLimitsArrays(["a"], np.array([-0.1]), np.array([0.1]), np.array([1.0]), np.array([10.0]))
+    hw = IntegratorHW(["a"], initial_position=[0.0], realtime=False)
+    hw.interfaces[VELOCITY_JOINT_INTERFACE].claims["a"] = "x"
+    enf = LimitEnforcer(hw, lim)
+    for _ in range(500):
+        hw.read(0, 0.004)
+        hw.velocity_command[:] = 1.0
+        enf.enforce(0.004)
+        hw.write(0, 0.004)
+        assert hw.position[0] <= 0.1 + 1e-12
+    assert hw.position[0] == pytest.approx(0.1, abs=1e-3) and enf.guard_events > 0
