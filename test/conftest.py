@@ -29,11 +29,15 @@ def free_port(kind: int = socket.SOCK_STREAM) -> int:
 
 
 def _ros_available() -> bool:
-    return shutil.which("roscore") is not None and "ROS_PACKAGE_PATH" in os.environ \
-        and "etasl_ros_control" in os.environ.get("ROS_PACKAGE_PATH", "") + os.environ.get("CMAKE_PREFIX_PATH", "")
+    """True when roscore exists and the workspace with this package is sourced."""
+    if shutil.which("roscore") is None or shutil.which("rospack") is None:
+        return False
+    r = subprocess.run(["rospack", "find", "etasl_ros_control"], capture_output=True, text=True)
+    return r.returncode == 0
 
 
-requires_ros = pytest.mark.skipif(not _ros_available(),
+ROS_AVAILABLE = _ros_available()
+requires_ros = pytest.mark.skipif(not ROS_AVAILABLE,
                                   reason="ROS workspace not sourced (run via make test)")
 
 
@@ -77,7 +81,7 @@ class RosMaster:
 @pytest.fixture(scope="module")
 def roscore(tmp_path_factory):
     """A fresh ROS master for one test module; sets ROS_MASTER_URI in os.environ."""
-    if not _ros_available():
+    if not ROS_AVAILABLE:
         pytest.skip("ROS workspace not sourced (run via make test)")
     master = RosMaster(tmp_path_factory.mktemp("roslog"))
     old = {k: os.environ.get(k) for k in ("ROS_MASTER_URI", "ROS_IP", "ROS_LOG_DIR", "ROS_HOME")}

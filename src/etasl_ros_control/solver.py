@@ -362,6 +362,10 @@ class TaskSolver:
         """Hard rows as heavy soft rows (slack per hard row); limits stay hard."""
         ev, L = self.ev, self.layout
         n, m, nH = L.n, L.m, L.n_hard
+        # a NaN in the task's evaluation is a failure, not something to relax
+        if np.isnan(ev.lb).any() or np.isnan(ev.ub).any() or not np.isfinite(ev.A).all() \
+                or not np.isfinite(ev.H).all() or not np.isfinite(ev.g).all():
+            return False
         H2 = np.zeros((n + nH, n + nH))
         H2[:n, :n] = ev.H
         H2[n:, n:] = np.eye(nH) * self.config.relax_weight

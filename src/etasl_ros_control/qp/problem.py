@@ -107,7 +107,8 @@ class Layout:
     groups: list[str]
 
 
-def _law(e: ca.SX, K: ca.SX, kind: str, cfg: SolverConfig, vmax: float | None, amax: float | None) -> ca.SX:
+def _law(e: ca.SX, K: ca.SX, kind: str, cfg: SolverConfig, vmax: float | None, amax: float | None,
+         dt: float) -> ca.SX:
     if kind == "proportional":
         return K * e
     if kind == "proportional_saturated":
@@ -116,7 +117,9 @@ def _law(e: ca.SX, K: ca.SX, kind: str, cfg: SolverConfig, vmax: float | None, a
         v = float(vmax if vmax is not None else cfg.max_velocity)
         a = float(amax if amax is not None else cfg.max_acceleration)
         ae = ca.fabs(e)
-        return ca.sign(e) * ca.fmin(v, ca.fmin(K * ae, ca.sqrt(2 * a * ae)))
+        # discrete-time braking curve: moving v for dt still leaves room to stop within the error
+        brake = a * (ca.sqrt(dt * dt + 2 * ae / a) - dt)
+        return ca.sign(e) * ca.fmin(v, ca.fmin(K * ae, brake))
     raise TaskDefinitionError(f"unknown controller '{kind}'")
 
 
@@ -221,24 +224,27 @@ def build_function(ctx: TaskContext, limits: JointLimitsArrays, dt: float,
     S = ca.vertcat(*src) if src else ca.SX(0, 1)
     J = ca.jacobian(S, xv) if src else ca.SX(0, nv)
     dS = ca.jacobian(S, t) if src else ca.SX(0, 1)
+    # inactive rows: Jacobian 0, so a NaN in a switched-off row cannot reach the QP
+    if src:
+        J = ca.if_else(ca.repmat(act, 1, nv) > 0.5, J, 0)
     b_lo, b_hi = [], []
     for j, i in enumerate(order):
         r = rows[i]
         law = r.controller or cfg.controller
         if r.equality:
-            b = _law(-V[j], Ks[j], law, cfg, r.max_velocity, r.max_acceleration) - dS[j]
+            b = _law(-V[j], Ks[j], law, cfg, r.max_velocity, r.max_acceleration, dt) - dS[j]
             b_lo.append(b)
             b_hi.append(b)
         else:
             if r.lower is None:
                 b_lo.append(ca.SX(-QP_INF))
             else:
-                b_lo.append(_law(lo[j] - V[j], Ks[j], law, cfg, r.max_velocity, r.max_acceleration)
+                b_lo.append(_law(lo[j] - V[j], Ks[j], law, cfg, r.max_velocity, r.max_acceleration, dt)
                             - (dS[j] - ca.jacobian(lo[j], t)))
             if r.upper is None:
                 b_hi.append(ca.SX(QP_INF))
             else:
-                b_hi.append(_law(hi[j] - V[j], Ks[j], law, cfg, r.max_velocity, r.max_acceleration)
+                b_hi.append(_law(hi[j] - V[j], Ks[j], law, cfg, r.max_velocity, r.max_acceleration, dt)
                             - (dS[j] - ca.jacobian(hi[j], t)))
     nS, nH, nI = len(kinds["soft_eq"]), len(kinds["hard"]), len(kinds["soft_ineq"])
     n = nv + nI
@@ -251,7 +257,7 @@ def build_function(ctx: TaskContext, limits: JointLimitsArrays, dt: float,
     if nS:
         w = ca.vertcat(*[act[j] * (rows[i].weight + cfg.reg) for j, i in enumerate(kinds["soft_eq"])])
         JS = J[0:nS, :]
-        bS = ca.vertcat(*b_lo[0:nS])
+        bS = ca.if_else(act[0:nS] > 0.5, ca.vertcat(*b_lo[0:nS]), 0)
         WJ = JS * ca.repmat(w, 1, nv)
         Hv = Hv + ca.mtimes(JS.T, WJ)
         gv = gv - ca.mtimes(WJ.T, bS)
