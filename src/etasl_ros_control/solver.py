@@ -14,6 +14,7 @@ from __future__ import annotations
 import enum
 import logging
 import re
+import time as _time
 from typing import Any, Sequence
 
 import daqp
@@ -22,9 +23,10 @@ import numpy as np
 from .control.joint_limits import JointLimitsArrays
 from .exceptions import InputError, TaskDefinitionError
 from .qp.backends import make_backend
-from .qp.problem import QP_INF, Evaluator, SolverConfig, build_function, compile_function
+from .qp.problem import (QP_INF, Evaluator, PostEvaluator, SolverConfig, build_function, build_post_function,
+                         compile_function)
 from .task.context import TaskContext
-from .task.values import flatten_value
+from .task.values import write_value
 
 log = logging.getLogger(__name__)
 
@@ -121,8 +123,9 @@ class TaskSolver:
         # inputs
         self.input_types = {n: s.type for n, s in ctx.inputs.items()}
         self.output_types = {n: t for n, (t, _) in L.output_slices.items()}
+        self._input_views = {n: self.ev.p[sl] for n, sl in L.input_slices.items()}
         for n, s in ctx.inputs.items():
-            self.ev.p[L.input_slices[n]] = s.default
+            self._input_views[n][:] = s.default
         # groups
         self.groups = list(L.groups)
         gidx = {g: i for i, g in enumerate(self.groups)}
@@ -157,10 +160,15 @@ class TaskSolver:
         self._lbq, self._ubq = self.ev.lb[:nq], self.ev.ub[:nq]
         self._xq = self.backend.x[:nq]
         self._xf = self.backend.x[nq:nq + L.nf]
+        self._qdot_new = np.zeros(nq)
+        self.post = PostEvaluator(compile_function(build_post_function(L, self.dt), cfg), self.backend.x, self.ev,
+                                  self._qdot_new, self.features)
         self._vmax_qp = np.where(np.isfinite(limits.max_velocity), limits.max_velocity, 1e9) * (1 - cfg.velocity_margin)
         self._amax_qp = np.where(np.isfinite(limits.max_acceleration), limits.max_acceleration, 1e9) * \
             (1 - cfg.acceleration_margin)
         self.last_group_switch_cycle = -1
+        #: durations [s] of the last cycle's phases: evaluation, QP (incl. checks), command
+        self.phase_times = np.zeros(3)
 
     # inputs / outputs ------------------------------------------------------
     def set_input(self, name: str, value: Any) -> None:
@@ -168,8 +176,7 @@ class TaskSolver:
         t = self.input_types.get(name)
         if t is None:
             raise InputError(f"unknown input '{name}'; inputs: {', '.join(self.input_types) or '(none)'}")
-        flat = flatten_value(t, value, name)
-        self.ev.p[self.layout.input_slices[name]] = flat
+        write_value(t, value, name, self._input_views[name])
 
     def get_input(self, name: str) -> np.ndarray:
         return self.ev.p[self.layout.input_slices[name]].copy()
@@ -311,7 +318,9 @@ class TaskSolver:
         ev.f[:] = self.features
         if self._act_dirty:
             self._write_activity()
+        t0 = _time.perf_counter()
         ev()
+        t1 = _time.perf_counter()
         self.stats["cycles"] += 1
         status = StepStatus.OK
         if not self._solve_checked():
@@ -329,34 +338,27 @@ class TaskSolver:
         else:
             self.stats["consecutive_failures"] = 0
             # answers within tolerance are clipped onto the bounds the hardware also knows
-            np.clip(self._xq, self._lbq, self._ubq, out=self.qdot)
+            self.qdot[:] = self._qdot_new
             if self.nf:
                 self.fdot[:] = self._xf
-                self.features += self.fdot * self.dt
+                self.post.commit_features()
+        t2 = _time.perf_counter()
         self._monitors()
+        pt = self.phase_times
+        pt[0] = t1 - t0
+        pt[1] = t2 - t1
+        pt[2] = _time.perf_counter() - t2
         return status
 
     def _solve_checked(self) -> bool:
+        """Solve and check the answer against every bound (NaN fails too)."""
         ev = self.ev
         if not self.backend.solve(ev.H, ev.g, ev.A, ev.lb, ev.ub):
             return False
-        x = self.backend.x
-        tol = self.config.feasibility_tol
-        d = self._viol
-        # NaN makes the maxima NaN, and "not (NaN <= tol)" rejects it
-        np.subtract(self._lbx, x, out=d)
-        ok = d.max() <= tol
-        np.subtract(x, self._ubx, out=d)
-        ok = ok and d.max() <= tol
-        if ok and self.layout.m:
-            np.dot(ev.A, x, out=self._Ax)
-            np.subtract(self._lbA, self._Ax, out=self._violA)
-            ok = self._violA.max() <= tol
-            np.subtract(self._Ax, self._ubA, out=self._violA)
-            ok = ok and self._violA.max() <= tol
-        if not ok:
-            self.backend.reset()
-        return bool(ok)
+        if self.post() <= self.config.feasibility_tol:
+            return True
+        self.backend.reset()
+        return False
 
     def _solve_relaxed(self) -> bool:
         """Hard rows as heavy soft rows (slack per hard row); limits stay hard."""
@@ -383,6 +385,7 @@ class TaskSolver:
             return False
         self.backend.x[:] = x[:n]
         self.backend.reset()
+        self.post()  # clipped command and features for the relaxed answer
         return True
 
     def _failure_reason(self) -> str:

@@ -253,16 +253,16 @@ def _vee_skew(m: ca.SX) -> ca.SX:
 def get_rot_vec(R: Rotation) -> Vector:
     """Rotation vector (axis * angle [rad]) of R, smooth for angles below pi.
 
-    Uses s = vee(R - R^T)/2 = sin(theta) * axis and scales it by theta/sin(theta);
-    the ratio is evaluated by its Taylor series below 1e-4 rad, where both forms
-    agree to machine precision (no jump in value or slope).
+    Uses s = vee(R - R^T)/2 = sin(theta) * axis scaled by theta/sin(theta).
+    Below 1e-4 rad the ratio is its series 1 + (1 - cos theta)/3 (equal to
+    machine precision there), which has a derivative at R = I, where |s| has none.
     """
     m = R.sx
     s = _vee_skew(m)
-    sn = ca.norm_2(s)
+    sn = ca.sqrt(ca.sumsqr(s) + 1e-300)
     c = (m[0, 0] + m[1, 1] + m[2, 2] - 1) / 2
     theta = ca.atan2(sn, c)
-    ratio = ca.if_else(sn > 1e-4, theta / ca.fmax(sn, 1e-300), 1 + theta ** 2 / 6)
+    ratio = ca.if_else(sn > 1e-4, theta / sn, 1 + (1 - c) / 3)
     return Vector(ratio * s)
 
 

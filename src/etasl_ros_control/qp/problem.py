@@ -318,6 +318,27 @@ def build_function(ctx: TaskContext, limits: JointLimitsArrays, dt: float,
     return fn, layout
 
 
+def build_post_function(layout: Layout, dt: float) -> ca.Function:
+    """After the QP: worst bound violation of x, a NaN probe, the robot command
+    clipped onto its bounds and the integrated feature values, in one call."""
+    n, m, nq, nf = layout.n, layout.m, layout.nq, layout.nf
+    x = ca.SX.sym("x", n)
+    lb = ca.SX.sym("lb", n + m)
+    ub = ca.SX.sym("ub", n + m)
+    AT = ca.SX.sym("AT", n, m)
+    f = ca.SX.sym("f", nf)
+    parts = [lb[:n] - x, x - ub[:n]]
+    if m:
+        Ax = ca.mtimes(AT.T, x)
+        parts += [lb[n:] - Ax, Ax - ub[n:]]
+    viol = ca.mmax(ca.vertcat(*parts)) if n else ca.SX(0)
+    qcmd = ca.fmin(ca.fmax(x[0:nq], lb[0:nq]), ub[0:nq]) if nq else ca.SX(0, 1)
+    fnext = f + x[nq:nq + nf] * dt if nf else ca.SX(0, 1)
+    # fmax skips NaN: the sum of all terms carries any NaN of x, A or the bounds
+    nan_probe = ca.sum1(ca.vertcat(*parts)) if n else ca.SX(0)
+    return ca.Function("etasl_post", [x, lb, ub, ca.vec(AT), f], [viol, nan_probe, qcmd, fnext])
+
+
 def _substitute_constants(outs: list[ca.SX]) -> list[ca.SX]:
     """Replace make_constant symbols by their expressions (after differentiation)."""
     subs = _fn.CONST_SUBS
@@ -369,6 +390,30 @@ def compile_function(fn: ca.Function, cfg: SolverConfig) -> ca.Function:
     except RuntimeError as e:
         log.warning("loading compiled task failed (%s): using CasADi's VM", e)
         return fn
+
+
+class PostEvaluator:
+    """The post-QP function through preallocated buffers (see build_post_function)."""
+
+    def __init__(self, fn: ca.Function, x: np.ndarray, ev: "Evaluator", qdot: np.ndarray, features: np.ndarray):
+        self.viol = np.zeros(1)
+        self.sumx = np.zeros(1)
+        self._buf, self._call = fn.buffer()
+        for i, a in enumerate((x, ev.lb, ev.ub, ev.A.reshape(-1), features)):
+            self._buf.set_arg(i, memoryview(a))
+        self._fnext = np.zeros(len(features))
+        self._features = features
+        for i, a in enumerate((self.viol, self.sumx, qdot, self._fnext)):
+            self._buf.set_res(i, memoryview(a))
+
+    def __call__(self) -> float:
+        """Fills qdot and the next features (commit with ``commit_features``); returns the violation."""
+        self._call()
+        s = self.sumx[0]
+        return self.viol[0] if s == s else float("nan")
+
+    def commit_features(self) -> None:
+        self._features[:] = self._fnext
 
 
 class Evaluator:

@@ -75,5 +75,44 @@ def flatten_value(type_name: str, value: Any, name: str = "?") -> np.ndarray:
     return out
 
 
+def _rotation_ok(r: list) -> bool:
+    """Orthonormal with det +1 within ORTHONORMAL_TOL; r is a nested 3x3 list (pure Python: fast)."""
+    (a, b, c), (d, e, f), (g, h, i) = r
+    cols = ((a, d, g), (b, e, h), (c, f, i))
+    tol = ORTHONORMAL_TOL
+    for j in range(3):
+        u = cols[j]
+        for k in range(j, 3):
+            v = cols[k]
+            dot = u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
+            if abs(dot - (1.0 if j == k else 0.0)) > tol:
+                return False
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) > 0
+
+
+def write_value(type_name: str, value: Any, name: str, out: np.ndarray) -> None:
+    """Validate ``value`` and write it in flat layout into ``out`` (the hot path of set_input).
+
+    Same rules as :func:`flatten_value`; ``out`` is untouched when it raises.
+    """
+    if type_name == "Frame" and isinstance(value, np.ndarray) and value.shape == (4, 4):
+        T = value.tolist()
+        R = [T[0][:3], T[1][:3], T[2][:3]]
+        p = [T[0][3], T[1][3], T[2][3]]
+        flat = [R[0][0], R[1][0], R[2][0], R[0][1], R[1][1], R[2][1], R[0][2], R[1][2], R[2][2]] + p
+        if not all(math.isfinite(x) for x in flat):
+            raise InputError(f"input '{name}': value has NaN or inf")
+        if not _rotation_ok(R):
+            raise InputError(f"input '{name}': not a rotation matrix")
+        out[:] = flat
+        return
+    if type_name == "Scalar" and isinstance(value, float):
+        if not math.isfinite(value):
+            raise InputError(f"input '{name}': value has NaN or inf")
+        out[0] = value
+        return
+    out[:] = flatten_value(type_name, value, name)
+
+
 def is_finite_number(x: Any) -> bool:
     return isinstance(x, numbers.Real) and math.isfinite(float(x))
