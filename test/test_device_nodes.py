@@ -9,13 +9,14 @@ from __future__ import annotations
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-from conftest import free_port  # noqa: F401  (documents where ports come from)
+from conftest import free_port
 
 REPO = Path(__file__).resolve().parents[1]
 SCRIPTS = REPO / "scripts"
@@ -28,6 +29,14 @@ import rospy
 def load(kind, t):
     pkg, name = t.split("/")
     return getattr(importlib.import_module(pkg + "." + kind), name)
+
+def build(cls, fields):
+    kw = {}
+    for name, typ in zip(cls.__slots__, cls._slot_types):
+        if name in fields:
+            v = fields[name]
+            kw[name] = build(load("msg", typ), v) if isinstance(v, dict) else v
+    return cls(**kw)
 
 def to_dict(m):
     if hasattr(m, "__slots__"):
@@ -44,7 +53,10 @@ for step in steps:
         topic, typ, fields = step["publish"]
         if topic not in pubs:
             pubs[topic] = rospy.Publisher(topic, load("msg", typ), queue_size=1, latch=True)
-        pubs[topic].publish(load("msg", typ)(**fields))
+        deadline = time.monotonic() + 20.0
+        while pubs[topic].get_num_connections() == 0 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        pubs[topic].publish(build(load("msg", typ), fields))
     if "call" in step:
         name, typ = step["call"]
         rospy.wait_for_service(name, 20)
@@ -193,14 +205,53 @@ def test_netft_stream_bias_stale_restart(roscore, procs):
     assert out[0]["success"] is True
 
 
-def test_netft_plain_wrench(roscore, procs):
-    sim = Proc([SCRIPTS / "netft_simulator", "--no-ros", "--port", "0", "--rate", "100",
-                "--wrench", "0", "0", "-3", "0", "0", "0"], roscore.env, ready=True)
-    procs.append(sim)
-    port = int(sim.ready_line.split()[2])
+def test_netft_plain_wrench_fed_by_scene_topic(roscore, procs):
+    """Simulator in ROS mode: the scene's wrench topic drives the plain-Wrench driver output."""
+    port = free_port(socket.SOCK_DGRAM)
+    procs.append(Proc([SCRIPTS / "netft_simulator", "__name:=netft_sim", "--port", str(port),
+                       "--rate", "100", "--wrench", "0", "0", "-3", "0", "0", "0"],
+                      roscore.env, ready=True))
     procs.append(Proc([SCRIPTS / "netft_driver", "__name:=netft_plain", "_address:=127.0.0.1",
                        f"_port:={port}", "_wrench_type:=plain", "netft_data:=wrench_plain"],
                       roscore.env))
-    out = probe(roscore.env, [{"until": ["/wrench_plain", "geometry_msgs/Wrench",
-                                         "abs(m.force.z + 3) < 1e-9"]}])
+    contact = {"force": {"x": 0.0, "y": 4.0, "z": -20.0}, "torque": {"x": 0.0, "y": 0.0, "z": 0.5}}
+    out = probe(roscore.env, [
+        {"until": ["/wrench_plain", "geometry_msgs/Wrench", "abs(m.force.z + 3) < 1e-9"]},
+        {"publish": ["/netft_sim/wrench", "geometry_msgs/Wrench", contact],
+         "until": ["/wrench_plain", "geometry_msgs/Wrench", "abs(m.force.z + 20) < 1e-9"]},
+    ])
     assert out[0]["force"]["x"] == 0.0
+    assert out[1]["force"]["y"] == pytest.approx(4.0)
+    assert out[1]["torque"]["z"] == pytest.approx(0.5)
+
+
+def test_gripper_simulator_object_from_scene_topic(roscore, procs):
+    """Simulator in ROS mode: ~object_position says where the peg stops the fingers."""
+    port = free_port()
+    procs.append(Proc([SCRIPTS / "robotiq_2f_simulator", "__name:=gripper_sim", "--port",
+                       str(port), "--activation-time", "0.05", "--travel-time-fast", "0.1"],
+                      roscore.env, ready=True))
+    procs.append(Proc([SCRIPTS / "robotiq_2f_driver", "__name:=gripper", f"_port:={port}",
+                       "_rate:=50"], roscore.env))
+    out = probe(roscore.env, [
+        {"publish": ["/gripper_sim/object_position", "std_msgs/Float64", {"data": 200.0}]},
+        {**cmd(), "until": [IN, IN_T, "m.gSTA == 3"]},
+        {**cmd(rGTO=1, rPR=255), "until": [IN, IN_T, "m.gOBJ == 2"]},
+    ])
+    assert out[1]["gPO"] == 200
+
+
+def test_gripper_driver_rtu_through_simulator_null_modem(roscore, procs):
+    """RTU transport end to end: the simulator makes a pty null-modem and prints the client end."""
+    sim = Proc([SCRIPTS / "robotiq_2f_simulator", *GRIPPER_SIM, "--transport", "rtu",
+                "--unit", "9"], roscore.env, ready=True)
+    procs.append(sim)
+    device = sim.ready_line.split()[2]
+    assert os.path.exists(device)
+    procs.append(Proc([SCRIPTS / "robotiq_2f_driver", "__name:=gripper_rtu", "_transport:=rtu",
+                       f"_device:={device}", "_unit:=9", "_rate:=50"], roscore.env))
+    out = probe(roscore.env, [
+        {**cmd(), "until": [IN, IN_T, "m.gSTA == 3 and m.gFLT == 0"]},
+        {**cmd(rGTO=1, rPR=255), "until": [IN, IN_T, "m.gOBJ == 2"]},
+    ])
+    assert out[1]["gPO"] == 120

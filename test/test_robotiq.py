@@ -295,3 +295,32 @@ def test_rtu_mute_gripper_faults_then_recovers():
             assert s.gSTA == 3
         finally:
             client.close()
+
+
+def test_simulator_executable_rtu_link(tmp_path):
+    """The simulator process creates its null-modem, links the client end and serves it."""
+    import subprocess
+    import sys
+    from pathlib import Path
+    repo = Path(__file__).resolve().parents[1]
+    script = repo / "scripts" / "robotiq_2f_simulator"
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [env.get("PYTHONPATH"), str(repo / "src")]))
+    link = tmp_path / "ttyRobotiq"
+    p = subprocess.Popen([sys.executable, str(script), "--no-ros", "--transport", "rtu",
+                          "--unit", "9", "--activation-time", "0.05", "--link", str(link)],
+                         stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+                         start_new_session=True, env=env)
+    try:
+        assert p.stdout.readline().split() == ["READY", "rtu", str(link)]
+        client = RobotiqClient("rtu", device=str(link), unit=9, timeout_s=1.0)
+        try:
+            client.command(GripperCommand(rACT=1))
+            assert poll_until(client, lambda s: s.gSTA == 3).gACT == 1
+        finally:
+            client.close()
+    finally:
+        p.send_signal(2)
+        p.wait(10)
+        p.stdout.close()
+    assert not link.exists()  # removed on shutdown

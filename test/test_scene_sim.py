@@ -189,3 +189,115 @@ def test_release_outside_hole_drops(layout):
     step(sim, down_at((0.55, 0.25, 0.2)), True)
     step(sim, down_at((0.55, 0.25, 0.2)), False)
     assert sim.pegs[0].state == "dropped" and sim.state()["attached"] is None
+
+
+# --------------------------------------------------------------------------- ROS node
+NODE_PROBE = r'''
+import json, math, sys, time
+import rospy
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+from etasl_ros_control.msg import Robotiq2FGripper_robot_input
+
+args = json.loads(sys.argv[1])
+rospy.init_node("probe", disable_signals=True)
+got = {"state": None, "status": None, "wrench": None, "scan": {}}
+rospy.Subscriber("/scene_simulator/state", String, lambda m: got.__setitem__("state", json.loads(m.data)))
+rospy.Subscriber("/scene_simulator/status", String, lambda m: got.__setitem__("status", m.data))
+rospy.Subscriber("/scene_simulator/contact_wrench", WrenchStamped, lambda m: got.__setitem__("wrench", m))
+for n in ["peg_1", "peg_2", "peg_3", "peg_4", "peg_5", "bar"]:
+    rospy.Subscriber("/camera/parts/" + n, PoseStamped, lambda m, n=n: got["scan"].__setitem__(n, m))
+pj = rospy.Publisher("/joint_states", JointState, queue_size=10)
+pg = rospy.Publisher("/Robotiq2FGripperRobotInput", Robotiq2FGripper_robot_input, queue_size=10)
+out = {}
+
+def wait(cond, what, timeout=15.0, q=None):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if q is not None:
+            joints(q)
+        try:
+            if cond():
+                return
+        except (TypeError, KeyError):
+            pass
+        time.sleep(0.02)
+    raise SystemExit(f"timeout waiting for {what}: {got['status']} {got['state']}")
+
+def joints(q):
+    m = JointState()
+    m.header.stamp = rospy.Time.now()
+    m.name = ["joint_a%d" % i for i in range(1, 7)]
+    m.position = q
+    pj.publish(m)
+
+def gripper(closed):
+    m = Robotiq2FGripper_robot_input(gACT=1, gGTO=1, gSTA=3, gOBJ=2 if closed else 3,
+                                     gPR=255 if closed else 0, gPO=200 if closed else 0)
+    pg.publish(m)
+
+q = args["q_pick"]
+wait(lambda: got["status"] == "ok", "ok", q=q)
+gripper(False)
+wait(lambda: got["wrench"] is not None and got["wrench"].header.frame_id == "ft_frame", "wrench", q=q)
+gripper(True)
+wait(lambda: got["state"]["attached"] == "peg_1", "attach", q=q)
+out["attached"] = got["state"]["attached"]
+rospy.wait_for_service("/scene_simulator/scan", 10)
+res = rospy.ServiceProxy("/scene_simulator/scan", Trigger)()
+out["scan_ok"] = res.success
+wait(lambda: len(got["scan"]) == 6, "scan", q=q)
+out["scan_frames"] = sorted({m.header.frame_id for m in got["scan"].values()})
+b = got["scan"]["bar"].pose.position
+out["bar_cam"] = [b.x, b.y, b.z]
+gripper(False)
+wait(lambda: got["state"]["attached"] is None, "detach", q=q)
+out["peg_1_state"] = got["state"]["pegs"]["peg_1"]["state"]
+bad = [math.nan] * 6
+wait(lambda: got["status"].startswith("error"), "error on NaN", q=bad)   # NaN until 25 in a row
+out["error"] = got["status"]
+out["restart"] = rospy.ServiceProxy("/scene_simulator/restart", Trigger)().success
+wait(lambda: got["status"] == "ok", "ok after restart", q=q)
+print("RESULT " + json.dumps(out))
+'''
+
+
+def test_scene_simulator_node(roscore, layout):
+    import json
+    import os
+    import signal
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from etasl_ros_control.devices.scene_sim import ToolKinematics
+    repo = Path(__file__).resolve().parents[1]
+    q_pick, ok = ToolKinematics().ik(layout.T_base_peg_in_slot(0))
+    assert ok
+    node = subprocess.Popen([sys.executable, str(repo / "scripts" / "scene_simulator"), "__name:=scene_simulator",
+                             "_seed:=4", "_rate_hz:=50", "_max_input_age:=2.0"],
+                            env=roscore.env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            start_new_session=True)
+    try:
+        res = subprocess.run([sys.executable, "-c", NODE_PROBE, json.dumps({"q_pick": list(q_pick)})],
+                             env=roscore.env, capture_output=True, text=True, timeout=55)
+        line = [ln for ln in res.stdout.splitlines() if ln.startswith("RESULT ")]
+        assert line, res.stdout + res.stderr
+        out = json.loads(line[0][7:])
+    finally:
+        os.killpg(node.pid, signal.SIGINT)
+        try:
+            node.wait(10)
+        except subprocess.TimeoutExpired:
+            os.killpg(node.pid, signal.SIGKILL)
+            node.wait(5)
+    assert out["attached"] == "peg_1" and out["scan_ok"]
+    assert out["scan_frames"] == ["camera_frame"]
+    bar_true = (np.linalg.inv(layout.camera.T_base_camera) @ layout.T_base_bar)[:3, 3]
+    assert np.allclose(out["bar_cam"], bar_true, atol=2e-3)       # noisy (sigma 0.2 mm)
+    assert not np.allclose(out["bar_cam"], bar_true, atol=1e-9)
+    assert out["peg_1_state"] == "in_rack"
+    assert out["error"].startswith("error: 25 consecutive bad /joint_states")
+    assert out["restart"]

@@ -76,7 +76,8 @@ def unpack_request(data: bytes) -> Tuple[int, int]:
         raise HardwareInterfaceError(f"RDT request of {len(data)} bytes, expected {REQUEST.size}")
     header, command, count = REQUEST.unpack(data)
     if header != RDT_HEADER:
-        raise HardwareInterfaceError(f"RDT request header 0x{header:04x}, expected 0x{RDT_HEADER:04x}")
+        raise HardwareInterfaceError(
+            f"RDT request header 0x{header:04x}, expected 0x{RDT_HEADER:04x}")
     return command, count
 
 
@@ -103,8 +104,8 @@ def parse_response(data: bytes, counts_per_force: float = COUNTS_PER_FORCE,
     if len(data) != RESPONSE.size:
         raise HardwareInterfaceError(f"RDT response of {len(data)} bytes, expected {RESPONSE.size}")
     rs, fs, st, fx, fy, fz, tx, ty, tz = RESPONSE.unpack(data)
-    return RdtRecord(rs, fs, st, (fx / counts_per_force, fy / counts_per_force, fz / counts_per_force),
-                     (tx / counts_per_torque, ty / counts_per_torque, tz / counts_per_torque))
+    cf, ct = counts_per_force, counts_per_torque
+    return RdtRecord(rs, fs, st, (fx / cf, fy / cf, fz / cf), (tx / ct, ty / ct, tz / ct))
 
 
 Compensation = Callable[[np.ndarray, np.ndarray], Tuple[np.ndarray, np.ndarray]]

@@ -175,7 +175,7 @@ class RobotiqSimulator:
                          action=self._action)
 
     async def _action(self, fc: int, start: int, address: int, count: int,
-                      registers: list[int], values) -> None:
+                      registers: list[int], values: Optional[list]) -> None:
         self.requests += 1
         if values is not None and fc == 16:
             for base in (TCP_COMMAND, RTU_COMMAND):
@@ -253,7 +253,8 @@ class RobotiqSimulator:
         self._thread.start()
         if not ready.wait(timeout_s) or err:
             self.stop()
-            raise HardwareInterfaceError(f"robotiq simulator did not start: {err[0] if err else 'timeout'}")
+            reason = err[0] if err else "timeout"
+            raise HardwareInterfaceError(f"robotiq simulator did not start: {reason}")
 
     def stop(self) -> None:
         """Stop the server and close every connection (idempotent)."""

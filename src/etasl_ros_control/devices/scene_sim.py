@@ -23,7 +23,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from ..exceptions import FrameNotFound, InputError, TaskDefinitionError
+from ..exceptions import FrameNotFound, InputError
 from .peg_geometry import (ContactState, PegLayout, contact_rule, depth_error, insertion_depth,
                            insertion_passed, invert_transform, lateral_error, radial_clearance,
                            tilt_angle)

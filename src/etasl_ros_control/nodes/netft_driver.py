@@ -26,7 +26,8 @@ dropped (the last good record stays) and counted; sequence gaps are counted.
 :ROS Topics:
     - ``netft_data`` (geometry_msgs/WrenchStamped or Wrench): published.
     - ``~status`` (std_msgs/String, latched): ``ok``, ``waiting for data`` or
-      ``error: <reason>``; republished once per second with counters in the log.
+      ``error: <reason>``, published on change (counters are logged at debug
+      level once per second).
 
 :ROS Services:
     - ``~bias`` (std_srvs/Trigger): sends the sensor's bias request (0x42),

@@ -43,7 +43,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--unit", type=int, default=0, help="Modbus unit id answered (0 = any)")
     p.add_argument("--activation-time", type=float, default=0.5, help="[s]")
     p.add_argument("--travel-time-slow", type=float, default=4.25, help="full stroke at rSP 0 [s]")
-    p.add_argument("--travel-time-fast", type=float, default=0.57, help="full stroke at rSP 255 [s]")
+    p.add_argument("--travel-time-fast", type=float, default=0.57,
+                   help="full stroke at rSP 255 [s]")
     p.add_argument("--object-at", type=float, default=None,
                    help="finger position of an object between the fingers [counts]")
     return p

@@ -1,0 +1,236 @@
+"""Tests of the pose republisher: the ROS-free filter and the node on a real roscore.
+
+The node test drives ROS from a child process (rospy can join only one master
+per process, and each test module gets its own roscore).
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from etasl_ros_control.devices.pose_republisher import (PoseFilter, default_parts, matrix_to_quat,
+                                                        pose_to_matrix, quat_to_matrix)
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def T_at(x, y, z):
+    T = np.eye(4)
+    T[:3, 3] = (x, y, z)
+    return T
+
+
+def test_quaternion_roundtrip_and_invalid():
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+        R = quat_to_matrix(q)
+        assert np.allclose(quat_to_matrix(matrix_to_quat(R)), R)
+    assert pose_to_matrix((0, 0, math.nan), (0, 0, 0, 1)) is None
+    assert pose_to_matrix((0, 0, 0), (0, 0, 0, 0)) is None
+    assert pose_to_matrix((0, 0, 0), (0, 0, 0, 1.0005)) is not None
+
+
+def test_filter_rejects_nan_jump_stale_keeps_last_good():
+    f = PoseFilter(max_age=1.0, max_jump=0.05, max_consecutive=25)
+    assert f.status == "waiting"
+    assert f.offer(T_at(0.5, 0, 0), 0.0) and f.status == "ok"
+    assert not f.offer(None, 0.0)
+    assert not f.offer(T_at(0.6, 0, 0), 0.0)             # 10 cm jump
+    assert not f.offer(T_at(0.51, 0, 0), 2.0)            # stale
+    assert np.allclose(f.last_good, T_at(0.5, 0, 0))
+    assert f.rejected == {"nan": 1, "jump": 1, "stale": 1, "tf": 0}
+    assert f.offer(T_at(0.51, 0, 0), 0.1) and f.consecutive == 0
+    R = T_at(0.51, 0, 0)
+    R[:3, :3] = quat_to_matrix((math.sin(0.25), 0, 0, math.cos(0.25)))   # 0.5 rad turn
+    assert not f.offer(R, 0.0)
+
+
+def test_filter_persistent_fault_and_reset():
+    f = PoseFilter(max_consecutive=25)
+    f.offer(T_at(0.5, 0, 0), 0.0)
+    for _ in range(24):
+        f.offer(None, 0.0)
+    assert f.error is None
+    f.offer(T_at(0.7, 0, 0), 0.0)
+    assert f.status.startswith("error: 25 consecutive") and "jump" in f.status
+    assert not f.offer(T_at(0.5, 0, 0), 0.0)           # stopped until restarted
+    f.reset()
+    assert f.status == "waiting" and f.offer(T_at(0.7, 0, 0), 0.0)
+
+
+def test_default_parts():
+    parts = default_parts()
+    assert [p.output for p in parts] == ["peg1_frame", "peg2_frame", "peg3_frame", "peg4_frame",
+                                         "peg5_frame", "block_frame"]
+    assert parts[0].input_topic == "/camera/parts/peg_1"
+
+
+PROBE = textwrap.dedent(r'''
+    import json, math, sys, time
+    import rospy
+    from geometry_msgs.msg import Pose, PoseStamped
+    from std_msgs.msg import String
+    from std_srvs.srv import Trigger
+    from visualization_msgs.msg import MarkerArray
+
+    rospy.init_node("probe", disable_signals=True)
+    got = {"pose": [], "status": None, "markers": None}
+    rospy.Subscriber("/etasl_controller_cmd/peg1_frame", Pose, lambda m: got["pose"].append(m))
+    rospy.Subscriber("/pose_republisher/status", String, lambda m: got.__setitem__("status", json.loads(m.data)))
+    rospy.Subscriber("/pose_republisher/markers", MarkerArray, lambda m: got.__setitem__("markers", m))
+    pub = rospy.Publisher("/camera/parts/peg_1", PoseStamped, queue_size=50)
+    out = {}
+
+    def wait(cond, what, timeout=15.0):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if got["status"] is not None and cond():
+                return
+            time.sleep(0.01)
+        raise SystemExit(f"timeout waiting for {what}: {got['status']}")
+
+    def part():
+        return got["status"]["parts"]["peg_1"]
+
+    def send(x, y, z, age=0.0, frame="camera_frame"):
+        m = PoseStamped()
+        m.header.frame_id = frame
+        m.header.stamp = rospy.Time.now() - rospy.Duration(age)
+        m.pose.position.x, m.pose.position.y, m.pose.position.z = x, y, z
+        m.pose.orientation.w = 1.0
+        pub.publish(m)
+
+    wait(lambda: pub.get_num_connections() > 0 and True, "connection")
+    wait(lambda: part()["status"] == "waiting", "initial status")
+    send(0.1, 0.05, 1.0)
+    wait(lambda: part()["accepted"] == 1 and got["pose"], "first pose")
+    p = got["pose"][-1].position
+    out["first"] = [p.x, p.y, p.z]
+    n = len(got["pose"])
+    send(float("nan"), 0.0, 1.0)
+    wait(lambda: part()["rejected"]["nan"] == 1, "nan")
+    send(0.2, 0.05, 1.0)                                       # 10 cm jump
+    wait(lambda: part()["rejected"]["jump"] == 1, "jump")
+    send(0.101, 0.05, 1.0, age=5.0)                            # stale
+    wait(lambda: part()["rejected"]["stale"] == 1, "stale")
+    send(0.1, 0.05, 1.0, frame="no_such_frame")
+    wait(lambda: part()["rejected"]["tf"] == 1, "tf")
+    out["published_while_rejecting"] = len(got["pose"]) - n
+    out["status_after_rejects"] = got["status"]["status"]
+    n = len(got["pose"])
+    send(0.11, 0.05, 1.0)                                      # 1 cm: accepted
+    wait(lambda: part()["accepted"] == 2 and len(got["pose"]) > n, "second pose")
+    p = got["pose"][-1].position
+    out["second"] = [p.x, p.y, p.z]
+    for k in range(25):
+        jumps = part()["rejected"]["jump"]
+        send(0.5, 0.05, 1.0)
+        wait(lambda: part()["rejected"]["jump"] > jumps, "jump %d" % k)
+    wait(lambda: part()["status"].startswith("error"), "persistent fault")
+    out["error_status"] = got["status"]["status"]
+    mk = got["markers"]
+    out["marker_types"] = sorted({m.type for m in mk.markers})
+    out["marker_text"] = [m.text for m in mk.markers if m.text]
+    rospy.wait_for_service("/pose_republisher/reset", 10)
+    out["reset"] = rospy.ServiceProxy("/pose_republisher/reset", Trigger)().success
+    send(0.3, 0.05, 1.0)
+    wait(lambda: part()["accepted"] == 1 and part()["status"] == "ok", "after reset")
+    out["status_after_reset"] = got["status"]["status"]
+    print("RESULT " + json.dumps(out))
+''')
+
+
+@pytest.fixture
+def republisher(roscore, tmp_path):
+    proc = subprocess.Popen([sys.executable, str(REPO / "scripts" / "pose_republisher"),
+                             "__name:=pose_republisher", "_rate_hz:=0", "_max_age:=1.0", "_max_jump:=0.05"],
+                            env=roscore.env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            start_new_session=True)
+    yield proc
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGINT)
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(5)
+
+
+def test_node_rejects_nan_jump_stale(roscore, republisher):
+    res = subprocess.run([sys.executable, "-c", PROBE], env=roscore.env, capture_output=True, text=True,
+                         timeout=50)
+    line = [ln for ln in res.stdout.splitlines() if ln.startswith("RESULT ")]
+    assert line, res.stdout + res.stderr + (republisher.stderr.read().decode() if republisher.poll() is not None else "")
+    out = json.loads(line[0][7:])
+    from etasl_ros_control.devices.peg_geometry import load_layout
+    T_base_cam = load_layout().camera.T_base_camera
+    assert np.allclose(out["first"], (T_base_cam @ [0.1, 0.05, 1.0, 1.0])[:3], atol=1e-9)
+    assert np.allclose(out["second"], (T_base_cam @ [0.11, 0.05, 1.0, 1.0])[:3], atol=1e-9)
+    assert out["published_while_rejecting"] == 0
+    assert out["status_after_rejects"] == "ok"
+    assert out["error_status"].startswith("error: peg_1: 25 consecutive rejected poses (last: jump")
+    assert out["reset"] and out["status_after_reset"] == "ok"
+    assert 3 in out["marker_types"] and 9 in out["marker_types"]   # CYLINDER, TEXT_VIEW_FACING
+    assert out["marker_text"] == ["active: -"]
+
+
+CHAIN_PROBE = textwrap.dedent(r'''
+    import json, time
+    import rospy
+    from geometry_msgs.msg import Pose
+    from std_srvs.srv import Trigger
+
+    rospy.init_node("probe", disable_signals=True)
+    names = {"peg_%d" % i: "peg%d_frame" % i for i in range(1, 6)}
+    names["bar"] = "block_frame"
+    got = {}
+    subs = [rospy.Subscriber("/etasl_controller_cmd/" + out, Pose,
+                             lambda m, n=n: got.__setitem__(n, [m.position.x, m.position.y, m.position.z]))
+            for n, out in names.items()]
+    rospy.wait_for_service("/scene_simulator/scan", 15)
+    end = time.monotonic() + 20
+    scan = rospy.ServiceProxy("/scene_simulator/scan", Trigger)
+    while len(got) < 6 and time.monotonic() < end:
+        scan()                      # until the republisher's subscriptions are connected
+        time.sleep(0.2)
+    print("RESULT " + json.dumps(got))
+''')
+
+
+def test_scan_reaches_task_inputs(roscore):
+    """scene_simulator ~scan -> camera PoseStamped -> republisher -> /<controller>/pegN_frame in base_link."""
+    from etasl_ros_control.devices.peg_geometry import load_layout
+    procs = [subprocess.Popen([sys.executable, str(REPO / "scripts" / name), f"__name:={name}"] + extra,
+                              env=roscore.env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                              start_new_session=True)
+             for name, extra in (("scene_simulator", ["_seed:=3"]), ("pose_republisher", ["_rate_hz:=0"]))]
+    try:
+        res = subprocess.run([sys.executable, "-c", CHAIN_PROBE], env=roscore.env, capture_output=True,
+                             text=True, timeout=50)
+        line = [ln for ln in res.stdout.splitlines() if ln.startswith("RESULT ")]
+        assert line, res.stdout + res.stderr
+        got = json.loads(line[0][7:])
+    finally:
+        for p in procs:
+            os.killpg(p.pid, signal.SIGINT)
+            try:
+                p.wait(10)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait(5)
+    L = load_layout()
+    assert sorted(got) == ["bar", "peg_1", "peg_2", "peg_3", "peg_4", "peg_5"]
+    for i in range(5):
+        assert np.allclose(got[f"peg_{i + 1}"], L.T_base_peg_in_slot(i)[:3, 3], atol=1.5e-3)  # 0.2 mm sigma
+    assert np.allclose(got["bar"], L.T_base_bar[:3, 3], atol=1.5e-3)
