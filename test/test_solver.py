@@ -430,3 +430,35 @@ def test_task_file_loads_and_errors_name_file_and_line(tmp_path):
     syn.write_text("x = (\n")
     with pytest.raises(TaskDefinitionError, match=r"syn\.py:\d+: syntax error"):
         load_task_file(TaskContext([]), str(syn))
+
+
+def test_model_meas_constraint_uses_measurement_value_and_model_jacobian():
+    """Force-style row: value from the measured input, Jacobian from the model."""
+    ctx = TaskContext(["j"])
+    (qv,) = ctx.robot_variables
+    meas = ctx.create_input("force", "Scalar", 0.0)
+    ctx.constraint(name="force", model=2.0 * qv, meas=meas, target=1.0, K=5.0)
+    s = TaskSolver(ctx, one_joint(v=10.0, a=1e4), DT, SolverConfig(reg=1e-8))
+    q = np.zeros(1)
+    s.start(q)
+    s.set_input("force", 0.4)
+    s.update(q, 0.0)
+    # 2 * qdot = K (1 - 0.4)  ->  qdot = 1.5, independent of the model's value 2q = 0
+    assert s.qdot[0] == pytest.approx(1.5, rel=1e-6)
+    with pytest.raises(TaskDefinitionError, match="meas"):
+        ctx.constraint(name="bad", model=qv)
+
+
+def test_compiled_task_is_cached_by_content(tmp_path):
+    cfg = SolverConfig(cache_dir=str(tmp_path))
+
+    def make():
+        ctx = TaskContext([])
+        x = ctx.feature_variable("x")
+        ctx.constraint(name="c", expr=x * x + x, target=1.0)
+        return TaskSolver(ctx, FREE, DT, cfg)
+    make()
+    files = {p.name: p.stat().st_mtime_ns for p in tmp_path.glob("*.so")}
+    assert len(files) == 2  # cycle function and post-QP function
+    make()
+    assert {p.name: p.stat().st_mtime_ns for p in tmp_path.glob("*.so")} == files
