@@ -244,6 +244,8 @@ class TaskSolver:
         sel = np.nonzero(self._latch_group == group_index)[0]
         if sel.size == 0:
             return
+        # latch from the current configuration and inputs (they may have changed since the last cycle)
+        self.ev()
         vals = self.ev.latch[sel]
         vals = np.where(self._latch_sign[sel], np.where(vals >= 0, 1.0, -1.0), vals)
         self.ev.p[self.layout.latch_slice.start + sel] = vals
