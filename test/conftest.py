@@ -18,7 +18,10 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "src"))
+try:  # the sourced workspace provides the package including generated msg/srv
+    import etasl_ros_control.msg  # noqa: F401
+except ImportError:  # plain checkout: the pure-Python parts still test
+    sys.path.insert(0, str(REPO / "src"))
 
 
 def free_port(kind: int = socket.SOCK_STREAM) -> int:

@@ -215,3 +215,11 @@ def test_switch_is_applied_inside_the_running_loop(cm):
     finally:
         stop.set()
         th.join()
+
+
+def test_switch_waits_for_the_loop_when_direct_switch_is_off(cm):
+    cm.direct_switch = False                  # the control node's setting
+    assert not cm.switch_controller(["a"], [], STRICT, timeout=0.1)
+    assert "timeout" in cm.last_error and states(cm)["a"] == "initialized"
+    cm.update(0.0, 0.004)                     # a cancelled request is not applied later
+    assert states(cm)["a"] == "initialized"

@@ -9,9 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from etasl_ros_control.control.control_loop import LimitEnforcer
+from etasl_ros_control.control.control_loop import ControlLoop, LimitEnforcer
 from etasl_ros_control.control.controller_manager import ControllerManager
-from etasl_ros_control.control.control_loop import ControlLoop
 from etasl_ros_control.control.hardware_interface import VELOCITY_JOINT_INTERFACE
 from etasl_ros_control.control.joint_limits import (JointLimitsArrays, VelocityJointSaturation,
                                                     limits_from_dict, load_joint_limits)
@@ -98,10 +97,6 @@ def test_saturation_semantics():
     with pytest.raises(JointLimitsError, match="velocity limit"):
         VelocityJointSaturation(JointLimitsArrays(["a"], np.array([-1.0]), np.array([1.0]),
                                                   np.array([np.inf]), np.array([10.0])))
-
-
-class ConstVel:
-    """Minimal controller pushing a constant velocity on all joints."""
 
 
 def test_loop_never_exceeds_limits_and_brakes_unclaimed_joints():

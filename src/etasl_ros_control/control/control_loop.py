@@ -148,13 +148,17 @@ class CycleStats:
 
     def __init__(self, size: int = 1 << 17):
         self.buf = np.zeros(size)
+        self.lat = np.zeros(size)
         self.n = 0
         self.missed = 0
         self.silent = 0
         self.max_compute = 0.0
 
-    def add(self, compute: float, missed: bool) -> None:
-        self.buf[self.n % len(self.buf)] = compute
+    def add(self, compute: float, latency: float, missed: bool) -> None:
+        """``compute``: read..write [s]; ``latency``: cycle start (datagram) .. write done [s]."""
+        i = self.n % len(self.buf)
+        self.buf[i] = compute
+        self.lat[i] = latency
         self.n += 1
         if missed:
             self.missed += 1
@@ -166,8 +170,11 @@ class CycleStats:
         d = {"cycles": self.n, "missed_cycles": self.missed, "silent_timeouts": self.silent}
         if k:
             a = self.buf[:k] * 1e3
+            b = self.lat[:k] * 1e3
             d.update(compute_p50_ms=float(np.percentile(a, 50)), compute_p99_ms=float(np.percentile(a, 99)),
-                     compute_max_ms=float(self.max_compute * 1e3))
+                     compute_max_ms=float(self.max_compute * 1e3),
+                     latency_p50_ms=float(np.percentile(b, 50)), latency_p99_ms=float(np.percentile(b, 99)),
+                     latency_max_ms=float(b.max()), stats_window=k)
         return d
 
 
@@ -225,7 +232,7 @@ class ControlLoop:
                 if self.publish_clock is not None:
                     self.publish_clock(self.time)
             return False
-        start = getattr(hw, "cycle_start", 0.0) or _time.monotonic()
+        start = self._cycle_start()
         c0 = _time.monotonic()
         dt = self.period
         if self.sim_time:
@@ -245,10 +252,19 @@ class ControlLoop:
         except Exception:  # noqa: BLE001 - nothing leaves the loop
             log.exception("control cycle raised")
         end = _time.monotonic()
-        self.stats.add(end - c0, end > start + dt)
+        self.stats.add(end - c0, end - start, end > start + dt)
         if self.on_cycle is not None:
             self.on_cycle(t)
         return True
+
+    def _cycle_start(self) -> float:
+        """Monotonic time the cycle began: the hardware's (integrator deadline, RSI datagram receipt)."""
+        hw = self.hw
+        t = getattr(hw, "cycle_start", None)
+        if t is None:
+            link = getattr(hw, "_link", None)      # KukaRsiHW: receipt time of the robot's datagram
+            t = getattr(link, "rx_time", None)
+        return t if t else _time.monotonic()
 
     def run(self, should_stop: Callable[[], bool] = lambda: False, max_cycles: Optional[int] = None) -> None:
         n = 0
@@ -262,7 +278,8 @@ class ControlLoop:
         """JSON-able run summary (diagnostics and the run report)."""
         d = self.stats.summary()
         d.update(saturation_events=self.enforcer.saturation_events, guard_events=self.enforcer.guard_events,
-                 hold=self.hold, controllers={c.name: c.state for c in self.cm.controllers},
+                 hold=self.hold, max_abs_velocity=float(np.abs(self.hw.velocity).max(initial=0.0)),
+                 controllers={c.name: c.state for c in self.cm.controllers},
                  hw_counters=dict(self.hw.counters),
                  controller_stats={c.name: dict(c.stats) for c in self.cm.controllers
                                    if isinstance(getattr(c, "stats", None), dict)})

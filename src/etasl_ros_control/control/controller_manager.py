@@ -151,6 +151,8 @@ class ControllerManager:
         self._last_update = -1e9
         self._now = 0.0
         self.update_count = 0
+        #: apply a switch in the calling thread when the loop is not running (False: wait for it)
+        self.direct_switch = True
         self.last_error = ""
         self.switch_count = 0
 
@@ -320,7 +322,7 @@ class ControllerManager:
         while True:
             if req.done.wait(0.02):
                 return True
-            if not self._loop_alive():
+            if self.direct_switch and not self._loop_alive():
                 with self._rt_lock:
                     if self._pending is req:
                         self._apply(req, self._now)

@@ -21,6 +21,7 @@ from etasl_ros_control.srv import (ListControllers, ListControllersResponse, Lis
                                    UnloadControllerResponse)
 
 from .controller_manager import ControllerManager
+from .rt_sched import normal_priority
 
 log = logging.getLogger(__name__)
 
@@ -50,7 +51,8 @@ class ControllerManagerRos:
         ]
 
     def _load(self, req) -> LoadControllerResponse:
-        ok = self.cm.load_controller(req.name)
+        with normal_priority():    # compiling a task must not run at real-time priority
+            ok = self.cm.load_controller(req.name)
         if not ok:
             rospy.logerr(self.cm.last_error)
         return LoadControllerResponse(ok=ok)

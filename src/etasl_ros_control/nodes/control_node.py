@@ -15,13 +15,17 @@
     ``~controllers`` (list[str], default []): controllers loaded and started at start-up
         (as a ``spawner`` would).
     ``~switch_interval`` (float, [s], default 0.0005): ``sys.setswitchinterval``.
+    ``~rt_priority`` (int, default 30 for paced hardware, 0 free-running): SCHED_FIFO priority
+        of the loop thread; the process's other threads get it - 10 (0 = off; needs CAP_SYS_NICE,
+        else a warning). Loading a controller runs under SCHED_OTHER.
     ``~report_file`` (str): JSON run report written at shutdown.
     ``/use_sim_time`` (bool): the loop owns ROS time and publishes ``/clock``.
 
 :ROS Services:
     ``/controller_manager/*`` (see controller_manager_ros), ``~stop`` (std_srvs/Trigger:
     every joint brakes to a standstill within acceleration limits and holds),
-    ``~resume`` (Trigger), ``~report`` (Trigger: the run report as JSON in ``message``).
+    ``~resume`` (Trigger), ``~report`` (Trigger: the run report as JSON in ``message``),
+    ``~reset_stats`` (Trigger: restart the cycle timing statistics, e.g. after warm-up).
 
 :ROS Topics:
     ``/clock`` (sim time), ``/diagnostics`` (1 Hz, wall time).
@@ -30,7 +34,6 @@ from __future__ import annotations
 
 import gc
 import json
-import math
 import os
 import sys
 import threading
@@ -43,6 +46,7 @@ from ..control.controller_base import ControllerEnv
 from ..control.controller_manager import STRICT, ControllerManager
 from ..control.controller_manager_ros import ControllerManagerRos, ros_param_source
 from ..control.joint_limits import JointLimitsArrays, load_joint_limits
+from ..control.rt_sched import normal_priority, set_process_fifo
 from ..exceptions import EtaslError
 
 KR6_JOINTS = [f"joint_a{i}" for i in range(1, 7)]
@@ -107,12 +111,13 @@ class ControlNode:
         self.env.now = lambda: self.loop.time
         if hasattr(self.hw, "add_reconnect_callback"):
             self.hw.add_reconnect_callback(self.loop.enforcer.reset)
-        self.hw.init()
+        self.cm.direct_switch = False        # switches only through the running loop
         self.cm_ros = ControllerManagerRos(self.cm)
         from std_srvs.srv import Trigger, TriggerResponse
         self._trigger_resp = TriggerResponse
         self._srvs = [rospy.Service("~stop", Trigger, self._stop), rospy.Service("~resume", Trigger, self._resume),
-                      rospy.Service("~report", Trigger, self._report)]
+                      rospy.Service("~report", Trigger, self._report),
+                      rospy.Service("~reset_stats", Trigger, self._reset_stats)]
         from diagnostic_msgs.msg import DiagnosticArray
         self._diag_pub = rospy.Publisher("/diagnostics", DiagnosticArray, queue_size=2)
         self._diag_cls = DiagnosticArray
@@ -146,6 +151,11 @@ class ControlNode:
     def _report(self, req):
         return self._trigger_resp(success=True, message=json.dumps(self.loop.report()))
 
+    def _reset_stats(self, req):
+        from ..control.control_loop import CycleStats
+        self.loop.stats = CycleStats(len(self.loop.stats.buf))   # swapped atomically
+        return self._trigger_resp(success=True, message="cycle statistics reset")
+
     def _diag_loop(self) -> None:
         from ..control.diagnostics import to_status_list
         while not self._stop_evt.wait(1.0):
@@ -157,19 +167,30 @@ class ControlNode:
                 rospy.logwarn_throttle(10, f"diagnostics: {e}")
 
     # -- run ----------------------------------------------------------------------
-    def _start_initial(self) -> None:
-        if not self._initial:
-            return
+    def _load_initial(self) -> list[str]:
+        """Load ``~controllers`` before the robot connects (compiling a task takes a while)."""
         for n in self._initial:
-            if not self.cm.load_controller(n):
+            with normal_priority():
+                ok = self.cm.load_controller(n)
+            if not ok:
                 rospy.logerr(self.cm.last_error)
-        names = [n for n in self._initial if self.cm.get(n) is not None]
+        return [n for n in self._initial if self.cm.get(n) is not None]
+
+    def _start_initial(self, names: list[str]) -> None:
         if names and not self.cm.switch_controller(names, [], STRICT):
             rospy.logerr(self.cm.last_error)
 
     def spin(self) -> None:
-        threading.Thread(target=self._start_initial, daemon=True).start()
+        names = self._load_initial()
+        self.hw.init()                       # RSI: blocks on the robot's first datagram
+        threading.Thread(target=self._start_initial, args=(names,), daemon=True).start()
         sys.setswitchinterval(float(rospy.get_param("~switch_interval", 0.0005)))
+        paced = bool(getattr(self.hw, "realtime", True))
+        prio = int(rospy.get_param("~rt_priority", 30 if paced else 0))
+        if prio > 0:
+            err = set_process_fifo(prio, max(1, prio - 10))
+            if err:
+                rospy.logwarn(f"~rt_priority {prio}: SCHED_FIFO not permitted ({err}); running without it")
         frozen = False
         t_start = _time.monotonic()
         loop = self.loop
@@ -206,7 +227,11 @@ def main() -> None:
     except EtaslError as e:
         rospy.logfatal(f"etasl_control_node: {e}")
         sys.exit(2)
-    node.spin()
+    try:
+        node.spin()
+    except EtaslError as e:
+        rospy.logfatal(f"etasl_control_node: {e}")
+        sys.exit(2)
 
 
 if __name__ == "__main__":

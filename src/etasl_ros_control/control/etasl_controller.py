@@ -1,0 +1,584 @@
+"""EtaslController: runs one eTaSL-style task (TaskSolver) per control cycle.
+
+The original's "controller plugin wrapper" (thesis 5.3), with switches that
+never stop the controller: monitor-triggered group switches are applied by
+the engine inside the cycle in which the monitor fires (the next cycle's QP
+uses the new groups); ``activate_cmd`` requests are validated in the service
+thread, queued, and applied at the next cycle boundary.
+
+:ROS Parameters: (under ``<name>/``; the thesis's smach_peg.yaml loads unchanged)
+    ``type`` (str): ``etasl_ros_control/EtaslController`` (alias ``etasl_ros_controllers/EtaslController``).
+    ``joints`` (list[str], required): robot variables in this order.
+    ``task_specification`` (str, required): task file; ``$(find pkg)`` and paths relative to
+        this package are resolved.
+    ``input`` ({names: [...], types: [...]}): subscribed at ``/<name>/<input>``; types
+        Scalar (std_msgs/Float64), Vector (geometry_msgs/Point), Rotation (Quaternion),
+        Frame (Pose), Twist, Wrench, WrenchStamped (geometry_msgs/WrenchStamped, e.g. the
+        NetF/T stream), PoseStamped.
+    ``output`` ({names: [...], types: [...]}): published at ``/<name>/<output>`` (same types).
+    ``input_frames`` ({input: frame_id}): required header frame of stamped inputs.
+    ``solver`` (dict): SolverConfig fields (backend, reg [1e-4], K [4.0], controller, ...);
+        ``backend``/``reg``/``K``/``controller`` are also accepted at top level.
+    ``fault_cycles`` (int, default 25): cycles a fault may persist before the controller aborts.
+    ``input_max_age`` (float [s] or {input: s}, default 0 = off): age (ROS time) after which an
+        input is stale; a never-received input counts from the start.
+    ``output_decimation`` (int, default 1): publish outputs every n-th cycle.
+    ``tool_speed_limit`` (float [m/s], default 0 = off) and ``tool_link`` (str, default tool0):
+        in-QP Cartesian speed limit of the tool origin, per base axis (|v_i| <= limit/sqrt(3),
+        so |v| <= limit; e.g. 0.25 as KUKA T1).
+    ``command_interface`` (str, default velocity): ``velocity`` or ``position`` (integrates qdot).
+    ``init_horizon`` [s] (10), ``init_tol`` (1e-4): feature-variable initialisation.
+
+:ROS API: (relative to ``/<name>/``)
+    ``activate_cmd`` (etasl_ros_control/Command): ``ok`` is true when the command parsed
+        and was queued (applied at the next cycle boundary), false otherwise (nothing changes).
+    ``e_event`` (std_msgs/String): one message per monitor fire: the monitor's argument if
+        it has one, else its action name (``exit``); faults as ``error: <reason>``.
+    ``active_groups`` (std_msgs/String, latched): space-separated active groups, on change.
+    ``stop`` / ``resume`` (std_srvs/Trigger): brake to a standstill within the acceleration
+        limits and hold / continue the task.
+
+Fault rule: a bad input (NaN/inf, wrong frame, not a rotation) keeps its last good value
+and is counted; if the latest value of an input stays bad for ``fault_cycles`` cycles, an
+input goes stale, the solver fails ``fault_cycles`` times in a row, or the task did not
+load, the controller aborts (the loop brakes its joints) and reports ``error: <reason>`` on
+e_event, once; its services keep answering; a new start (switch_controller) restarts it.
+"""
+from __future__ import annotations
+
+import collections
+import dataclasses
+import logging
+import math
+import os
+import re
+import threading
+from typing import Any, Mapping, Optional
+
+import numpy as np
+
+from ..exceptions import EtaslError, InputError, TaskDefinitionError
+from .controller_base import ControllerBase, ControllerEnv
+from .hardware_interface import POSITION_JOINT_INTERFACE, VELOCITY_JOINT_INTERFACE, RobotHW
+
+log = logging.getLogger(__name__)
+
+PKG_DIR = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
+INPUT_TYPES = ("Scalar", "Vector", "Rotation", "Frame", "Twist", "Wrench", "WrenchStamped", "PoseStamped")
+ENGINE_TYPE = {"WrenchStamped": "Wrench", "PoseStamped": "Frame"}
+OUTPUT_TYPES = ("Scalar", "Vector", "Rotation", "Frame", "Twist", "Wrench")
+
+
+# -- message conversion (ROS-free helpers) -----------------------------------------
+def quat_to_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
+    """Unit quaternion -> rotation matrix; raises InputError if |q| is not ~1 (within 1 %)."""
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    if not math.isfinite(n) or abs(n - 1.0) > 0.01:
+        raise InputError(f"quaternion norm {n:.4g} is not 1")
+    x, y, z, w = x / n, y / n, z / n, w / n
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def matrix_to_quat(R: np.ndarray) -> tuple[float, float, float, float]:
+    """Rotation matrix -> quaternion (x, y, z, w), w >= 0."""
+    t = R[0, 0] + R[1, 1] + R[2, 2]
+    if t > 0:
+        s = math.sqrt(t + 1.0) * 2
+        w, x, y, z = 0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s
+    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
+        s = math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2]) * 2
+        w, x, y, z = (R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s
+    elif R[1, 1] > R[2, 2]:
+        s = math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2]) * 2
+        w, x, y, z = (R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s
+    else:
+        s = math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1]) * 2
+        w, x, y, z = (R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s
+    if w < 0:
+        x, y, z, w = -x, -y, -z, -w
+    return x, y, z, w
+
+
+def msg_to_value(type_name: str, m: Any, frame: Optional[str] = None) -> Any:
+    """ROS message -> engine value (float, (3,), (3,3), (4,4), (6,)); raises InputError."""
+    if type_name == "Scalar":
+        return float(m.data)
+    if type_name == "Vector":
+        return np.array([m.x, m.y, m.z])
+    if type_name == "Rotation":
+        return quat_to_matrix(m.x, m.y, m.z, m.w)
+    if type_name in ("WrenchStamped", "PoseStamped"):
+        if frame and m.header.frame_id != frame:
+            raise InputError(f"frame '{m.header.frame_id}' is not the expected '{frame}'")
+        return msg_to_value("Wrench" if type_name == "WrenchStamped" else "Frame",
+                            m.wrench if type_name == "WrenchStamped" else m.pose)
+    if type_name == "Frame":
+        T = np.eye(4)
+        o, p = m.orientation, m.position
+        T[:3, :3] = quat_to_matrix(o.x, o.y, o.z, o.w)
+        T[:3, 3] = (p.x, p.y, p.z)
+        return T
+    if type_name == "Twist":
+        return np.array([m.linear.x, m.linear.y, m.linear.z, m.angular.x, m.angular.y, m.angular.z])
+    if type_name == "Wrench":
+        return np.array([m.force.x, m.force.y, m.force.z, m.torque.x, m.torque.y, m.torque.z])
+    raise InputError(f"unknown input type '{type_name}'")
+
+
+def msg_class(type_name: str):
+    from geometry_msgs import msg as g
+    from std_msgs.msg import Float64
+    return {"Scalar": Float64, "Vector": g.Point, "Rotation": g.Quaternion, "Frame": g.Pose, "Twist": g.Twist,
+            "Wrench": g.Wrench, "WrenchStamped": g.WrenchStamped, "PoseStamped": g.PoseStamped}[type_name]
+
+
+def fill_msg(type_name: str, m: Any, flat: np.ndarray) -> None:
+    """Write an engine output (flat layout, see task/values.py) into message ``m``."""
+    if type_name == "Scalar":
+        m.data = float(flat[0])
+    elif type_name == "Vector":
+        m.x, m.y, m.z = (float(v) for v in flat[:3])
+    elif type_name == "Rotation":
+        m.x, m.y, m.z, m.w = matrix_to_quat(flat[:9].reshape(3, 3, order="F"))
+    elif type_name == "Frame":
+        o = m.orientation
+        o.x, o.y, o.z, o.w = matrix_to_quat(flat[:9].reshape(3, 3, order="F"))
+        m.position.x, m.position.y, m.position.z = (float(v) for v in flat[9:12])
+    elif type_name in ("Twist", "Wrench"):
+        a, b = (m.linear, m.angular) if type_name == "Twist" else (m.force, m.torque)
+        a.x, a.y, a.z, b.x, b.y, b.z = (float(v) for v in flat[:6])
+
+
+def resolve_path(path: str) -> str:
+    """``$(find pkg)/x`` (rospkg), absolute, or relative to this package."""
+    m = re.match(r"\$\(find ([^)]+)\)(.*)", path)
+    if m:
+        if m.group(1) == "etasl_ros_control":
+            base = PKG_DIR
+        else:
+            import rospkg
+            base = rospkg.RosPack().get_path(m.group(1))
+        return base + m.group(2)
+    if os.path.isabs(path) or os.path.exists(path):
+        return path
+    return os.path.join(PKG_DIR, path)
+
+
+@dataclasses.dataclass
+class _Input:
+    name: str
+    type: str          # ROS-side type (WrenchStamped allowed)
+    frame: Optional[str]
+    max_age: float
+    seq: int = 0       # bumped by the subscriber thread after ``latest`` is set
+    latest: tuple = (None, "")   # (value, error) of the newest message, replaced atomically
+    error: str = ""
+    seen_seq: int = 0
+    received_at: float = -1.0
+    bad_cycles: int = 0
+    bad_count: int = 0
+
+
+class EtaslController(ControllerBase):
+    """See the module docstring for parameters and ROS API."""
+
+    def init(self, hw: RobotHW, params: Mapping[str, Any], env: ControllerEnv) -> bool:
+        name = self.name
+        joints = params.get("joints")
+        if not isinstance(joints, list) or not joints or not all(isinstance(j, str) for j in joints):
+            raise EtaslError(f"{name}/joints must be a non-empty list of joint names, got {joints!r}")
+        task = params.get("task_specification")
+        if not isinstance(task, str) or not task:
+            raise EtaslError(f"{name}/task_specification must be a task file path, got {task!r}")
+        iface_name = params.get("command_interface", "velocity")
+        if iface_name not in ("velocity", "position"):
+            raise EtaslError(f"{name}/command_interface must be 'velocity' or 'position', got {iface_name!r}")
+        self.iface = VELOCITY_JOINT_INTERFACE if iface_name == "velocity" else POSITION_JOINT_INTERFACE
+        iface = hw.get(self.iface)
+        self._idx = iface.indices(joints)
+        self._cmd = iface.command
+        self.claimed = [(self.iface, list(joints))]
+        self.joints = list(joints)
+        self._hw = hw
+        self.env = env
+        self.fault_cycles = self._int_param(params, "fault_cycles", 25, 1)
+        self.output_decimation = self._int_param(params, "output_decimation", 1, 1)
+        self._in_specs = self._io_specs(params, "input", INPUT_TYPES)
+        self._out_specs = self._io_specs(params, "output", OUTPUT_TYPES)
+        age = params.get("input_max_age", 0.0)
+        frames = params.get("input_frames", {}) or {}
+        if not isinstance(frames, Mapping):
+            raise EtaslError(f"{name}/input_frames must map input names to frame ids, got {frames!r}")
+        self._inputs: dict[str, _Input] = {}
+        for n, t in self._in_specs:
+            a = age.get(n, 0.0) if isinstance(age, Mapping) else age
+            if isinstance(a, bool) or not isinstance(a, (int, float)) or a < 0:
+                raise EtaslError(f"{name}/input_max_age must be >= 0 s (number or per-input map), got {a!r}")
+            self._inputs[n] = _Input(n, t, frames.get(n), float(a))
+        cfg = self._solver_config(params)
+        self.tool_speed_limit = float(params.get("tool_speed_limit", 0.0) or 0.0)
+        if not (self.tool_speed_limit >= 0):
+            raise EtaslError(f"{name}/tool_speed_limit must be >= 0 m/s, got {self.tool_speed_limit!r}")
+        self.tool_link = str(params.get("tool_link", "tool0"))
+        self.init_horizon = float(params.get("init_horizon", 10.0))
+        self.init_tol = float(params.get("init_tol", 1e-4))
+        limits = env.limits.subset(joints) if env.limits is not None else None
+        if limits is None:
+            raise EtaslError(f"{name}: no joint limits available (the control node provides them)")
+        self._limits = limits
+        self.stats: dict[str, Any] = {"cycles": 0, "inputs_received": 0, "bad_inputs": 0, "solver_failures": 0, "relaxed": 0,
+                                      "events": 0, "activate_cmds": 0, "monitor_switches": 0,
+                                      "monitor_switch_cycles_max": 0, "holds": 0}
+        self._queue: collections.deque = collections.deque()
+        self._lock = threading.Lock()
+        self._hold = False
+        self._fault = ""
+        self._reported = ""
+        self._fail_run = 0
+        self.solver = None
+        self._q = np.zeros(len(joints))
+        self._qcmd = np.zeros(len(joints))
+        self._pending_switch_version = -1
+        self._fire_cycle = -1
+        self._cycle = 0
+        self.qp_groups_version = 0
+        self.event_log: collections.deque = collections.deque(maxlen=1000)  # (cycle, payload)
+        self._ros = None
+        try:
+            self._build_solver(resolve_path(task), env.robot_description, cfg)
+        except TaskDefinitionError as e:
+            self._fault = f"task load failed: {e}"
+        except EtaslError:
+            raise
+        except Exception as e:  # noqa: BLE001 - a task failing at compile time is a fault too
+            self._fault = f"task load failed: {type(e).__name__}: {e}"
+        if self._fault:
+            log.error("controller '%s': %s", name, self._fault)
+        if env.ros:
+            self._ros = _EtaslRos(self)
+            if self._fault:
+                self._ros.event("error: " + self._fault)
+        return True
+
+    # -- parameters ---------------------------------------------------------------
+    def _int_param(self, params, key, default, minimum) -> int:
+        v = params.get(key, default)
+        if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
+            raise EtaslError(f"{self.name}/{key} must be an integer >= {minimum}, got {v!r}")
+        return v
+
+    def _io_specs(self, params, key, valid) -> list[tuple[str, str]]:
+        spec = params.get(key) or {}
+        if not isinstance(spec, Mapping):
+            raise EtaslError(f"{self.name}/{key} must be {{names: [...], types: [...]}}, got {spec!r}")
+        names, types = spec.get("names", []) or [], spec.get("types", []) or []
+        if not isinstance(names, list) or not isinstance(types, list) or len(names) != len(types):
+            raise EtaslError(f"{self.name}/{key}: names and types must be lists of equal length, "
+                             f"got {names!r} and {types!r}")
+        for n, t in zip(names, types):
+            if t not in valid:
+                raise EtaslError(f"{self.name}/{key}: '{n}' has type {t!r}; valid: {', '.join(valid)}")
+        return list(zip(names, types))
+
+    def _solver_config(self, params):
+        from ..solver import SolverConfig
+        fields = {f.name for f in dataclasses.fields(SolverConfig)}
+        kw = dict(params.get("solver", {}) or {})
+        for k in ("backend", "reg", "K", "controller"):
+            if k in params:
+                kw.setdefault(k, params[k])
+        unknown = set(kw) - fields
+        if unknown:
+            raise EtaslError(f"{self.name}/solver: unknown keys {sorted(unknown)}; valid: {sorted(fields)}")
+        return SolverConfig(**kw)
+
+    def _build_solver(self, path: str, urdf: Optional[str], cfg) -> None:
+        from ..solver import TaskSolver
+        from ..task import TaskContext, load_task_file
+        ctx = TaskContext(self.joints, robot_description=urdf, name=self.name)
+        load_task_file(ctx, path)
+        self._speed_rows = None
+        if self.tool_speed_limit > 0:
+            self._add_speed_limit(ctx)
+        solver = TaskSolver(ctx, self._limits, dt=self.env.period, config=cfg)
+        for n, t in self._in_specs:
+            et = ENGINE_TYPE.get(t, t)
+            have = solver.input_types.get(n)
+            if have is None:
+                raise EtaslError(f"{self.name}/input: task has no input '{n}'; task inputs: "
+                                 f"{', '.join(solver.input_types) or '(none)'}")
+            if have != et:
+                raise EtaslError(f"{self.name}/input: '{n}' is a {have} in the task, configured as {t}")
+        for n, t in self._out_specs:
+            have = solver.output_types.get(n)
+            if have is None:
+                raise EtaslError(f"{self.name}/output: task has no output '{n}'; task outputs: "
+                                 f"{', '.join(solver.output_types) or '(none)'}")
+            if have != t:
+                raise EtaslError(f"{self.name}/output: '{n}' is a {have} in the task, configured as {t}")
+        self.solver = solver
+
+    def _add_speed_limit(self, ctx) -> None:
+        """Hard rows |d p_i/dt| <= v/sqrt(3) on the tool origin (base frame), in the QP.
+
+        Uses per-cycle inputs ``_tool_lo``/``_tool_hi`` = p(previous cycle) -/+ v/K_s with
+        K_s = 1: the row's bounds become K_s*(lo - p) = -v/sqrt(3) (up to one cycle's motion).
+        """
+        from ..expressions import origin
+        p = origin(ctx.robot().frame(self.tool_link))
+        lo = ctx.create_input("_tool_lo", "Vector")
+        hi = ctx.create_input("_tool_hi", "Vector")
+        from ..expressions import coord_x, coord_y, coord_z
+        for c in (coord_x, coord_y, coord_z):
+            ctx.constraint(name=f"_tool_speed_{c.__name__[-1]}", expr=c(p), target_lower=c(lo),
+                           target_upper=c(hi), K=1.0, priority=1)
+        ctx.output("_tool_position", p)
+        self._speed_rows = self.tool_speed_limit / math.sqrt(3.0)
+
+    # -- services (any thread) ------------------------------------------------------
+    def request_activate(self, cmd: str) -> tuple[bool, str]:
+        """Validate ``cmd`` and queue it for the next cycle boundary (or apply it when idle)."""
+        s = self.solver
+        if s is None:
+            return False, self._fault or "no task"
+        ok, err = s.check_cmd(cmd)
+        if not ok:
+            return False, err
+        with self._lock:
+            self.stats["activate_cmds"] += 1
+            if self.state == "running":
+                self._queue.append(cmd)
+            else:
+                s.activate_cmd(cmd)
+                self._publish_groups()
+        return True, ""
+
+    def hold(self, on: bool) -> None:
+        """Brake to a standstill within acceleration limits and hold (True) / continue (False)."""
+        self._hold = bool(on)
+        if on:
+            self.stats["holds"] += 1
+
+    # -- lifecycle (loop thread) ------------------------------------------------------
+    def _positions(self) -> np.ndarray:
+        np.take(self._hw.position, self._idx, out=self._q)
+        return self._q
+
+    def starting(self, time: float) -> None:
+        self._reported = ""
+        if self.solver is None:
+            self._abort(time, self._fault or "no task")
+            return
+        with self._lock:
+            q = self._positions()
+            self._qcmd[:] = q
+            self._fail_run = 0
+            self._hold = False
+            for inp in self._inputs.values():
+                inp.bad_cycles = 0
+                inp.received_at = time
+            self._start_time = time
+            self._drain_inputs(time)
+            self.solver.start(q, time, init_horizon=self.init_horizon, init_tol=self.init_tol)
+            while self._queue:
+                self.solver.activate_cmd(self._queue.popleft())
+        self._publish_groups()
+
+    def _abort(self, time: float, reason: str) -> None:
+        self._fault = reason
+        if self._reported != reason:
+            self._reported = reason
+            log.error("controller '%s': %s; aborting", self.name, reason)
+            if self._ros is not None:
+                self._ros.event("error: " + reason)
+        self.abort_request(time, reason)
+
+    def _drain_inputs(self, time: float) -> str:
+        """Apply new input values; return a fault reason ("" if none)."""
+        s = self.solver
+        fault = ""
+        for inp in self._inputs.values():
+            if inp.seq != inp.seen_seq:
+                inp.seen_seq = inp.seq
+                inp.received_at = time
+                value, err = inp.latest
+                if not err:
+                    try:
+                        s.set_input(inp.name, value)
+                    except InputError as e:
+                        err = str(e)
+                if err:
+                    inp.bad_count += 1
+                    self.stats["bad_inputs"] += 1
+                    inp.error = err
+                    inp.bad_cycles += 1
+                else:
+                    inp.bad_cycles = 0
+                    self.stats["inputs_received"] += 1
+            elif inp.bad_cycles:
+                inp.bad_cycles += 1
+            if inp.bad_cycles >= self.fault_cycles and not fault:
+                fault = f"input '{inp.name}': {inp.error} (for {inp.bad_cycles} cycles)"
+            if inp.max_age > 0 and not fault and time - inp.received_at > inp.max_age:
+                fault = f"input '{inp.name}' stale: no message for {time - inp.received_at:.3f} s " \
+                        f"(max age {inp.max_age} s)"
+        return fault
+
+    def update(self, time: float, period: float) -> None:
+        s = self.solver
+        self._cycle += 1
+        self.stats["cycles"] += 1
+        q = self._positions()
+        if getattr(self._hw, "reconnected", False):
+            s.reset()
+        fault = self._drain_inputs(time)
+        if fault:
+            s.brake_step(q)
+            self._write(s.qdot, period)
+            self._abort(time, fault)
+            return
+        if self._queue:
+            while self._queue:
+                s.activate_cmd(self._queue.popleft())
+        if self._speed_rows is not None:
+            p = s.ev.out[s.layout.output_slices["_tool_position"][1]]
+            v = self._speed_rows
+            s.set_input("_tool_lo", p - v)
+            s.set_input("_tool_hi", p + v)
+        if self._hold:
+            s.brake_step(q)
+            self._write(s.qdot, period)
+            return
+        version = s.groups_version
+        self.qp_groups_version = version
+        if self._pending_switch_version >= 0 and version >= self._pending_switch_version:
+            n = self._cycle - self._fire_cycle
+            self.stats["monitor_switch_cycles_max"] = max(self.stats["monitor_switch_cycles_max"], n)
+            self._pending_switch_version = -1
+        status = s.update(q, time)
+        if status == 2:   # FAILED: qdot already brakes
+            self.stats["solver_failures"] += 1
+            self._fail_run += 1
+            if self._fail_run >= self.fault_cycles:
+                self._write(s.qdot, period)
+                self._abort(time, f"solver: {s.last_error} ({self._fail_run} cycles)")
+                return
+        else:
+            self._fail_run = 0
+            if status == 1:
+                self.stats["relaxed"] += 1
+        self._write(s.qdot, period)
+        if s.events:
+            for e in s.events:
+                self.stats["events"] += 1
+                self.event_log.append((self._cycle, e))
+                if self._ros is not None:
+                    self._ros.event(e)
+        if s.groups_version != version:
+            self.stats["monitor_switches"] += 1
+            self._fire_cycle = self._cycle
+            self._pending_switch_version = s.groups_version
+        if self._ros is not None:
+            if s.groups_version != self._ros.groups_version:
+                self._publish_groups()
+            if self.output_decimation == 1 or self._cycle % self.output_decimation == 0:
+                self._ros.outputs()
+
+    def _write(self, qdot: np.ndarray, period: float) -> None:
+        if self.iface == VELOCITY_JOINT_INTERFACE:
+            self._cmd[self._idx] = qdot
+        else:
+            self._qcmd += qdot * period
+            self._cmd[self._idx] = self._qcmd
+
+    def stopping(self, time: float) -> None:
+        pass
+
+    def _publish_groups(self) -> None:
+        if self._ros is not None and self.solver is not None:
+            self._ros.groups()
+
+    def shutdown(self) -> None:
+        if self._ros is not None:
+            self._ros.shutdown()
+
+
+class _EtaslRos:
+    """Subscribers, publishers and services of one EtaslController."""
+
+    def __init__(self, c: EtaslController):
+        import rospy
+        from std_msgs.msg import String
+        from std_srvs.srv import Trigger, TriggerResponse
+
+        from etasl_ros_control.srv import Command, CommandResponse
+        self.c = c
+        ns = "/" + c.name.strip("/")
+        self._String = String
+        self.groups_version = -1
+        self._ev_pub = rospy.Publisher(ns + "/e_event", String, queue_size=100)
+        self._grp_pub = rospy.Publisher(ns + "/active_groups", String, queue_size=1, latch=True)
+        self._subs = []
+        for inp in c._inputs.values():
+            self._subs.append(rospy.Subscriber(ns + "/" + inp.name, msg_class(inp.type), self._on_input,
+                                               callback_args=inp, queue_size=1, tcp_nodelay=True))
+        self._outs = []
+        for n, t in c._out_specs:
+            cls = msg_class(t)
+            self._outs.append((n, t, rospy.Publisher(ns + "/" + n, cls, queue_size=1), cls()))
+
+        def activate(req):
+            ok, err = c.request_activate(req.command)
+            if not ok:
+                rospy.logwarn(f"{ns}/activate_cmd '{req.command}' refused: {err}")
+            return CommandResponse(ok=ok)
+
+        def stop(req):
+            c.hold(True)
+            return TriggerResponse(success=True, message="braking to standstill, holding")
+
+        def resume(req):
+            if c.state != "running":
+                return TriggerResponse(success=False, message=f"controller is {c.state}")
+            c.hold(False)
+            return TriggerResponse(success=True, message="resumed")
+        self._srvs = [rospy.Service(ns + "/activate_cmd", Command, activate),
+                      rospy.Service(ns + "/stop", Trigger, stop), rospy.Service(ns + "/resume", Trigger, resume)]
+
+    def _on_input(self, m, inp: _Input) -> None:
+        try:
+            value = msg_to_value(inp.type, m, inp.frame)
+            err = ""
+        except InputError as e:
+            value, err = None, str(e)
+        except Exception as e:  # noqa: BLE001 - a bad message must not kill the subscriber
+            value, err = None, f"{type(e).__name__}: {e}"
+        inp.latest = (value, err)
+        inp.seq += 1
+
+    def event(self, payload: str) -> None:
+        self._ev_pub.publish(self._String(data=payload))
+
+    def groups(self) -> None:
+        s = self.c.solver
+        self.groups_version = s.groups_version
+        self._grp_pub.publish(self._String(data=" ".join(s.active_groups)))
+
+    def outputs(self) -> None:
+        s = self.c.solver
+        for n, t, pub, m in self._outs:
+            if pub.get_num_connections():
+                fill_msg(t, m, s.ev.out[s.layout.output_slices[n][1]])
+                pub.publish(m)
+
+    def shutdown(self) -> None:
+        for x in self._subs:
+            x.unregister()
+        for _, _, p, _ in self._outs:
+            p.unregister()
+        self._ev_pub.unregister()
+        self._grp_pub.unregister()
+        for s in self._srvs:
+            s.shutdown()

@@ -1,0 +1,411 @@
+"""EtaslController on a real roscore: control node with the integrator free-running
+(sim time), activate_cmd via `rosservice call`, inputs via `rostopic pub`, e_event on
+monitor fire, fault rule (NaN input, stale input, failed task load), clear errors for
+bad parameters, stop service, no saturation with in-QP limits."""
+from __future__ import annotations
+
+import json
+import os
+import pkgutil
+import queue
+import signal
+import subprocess
+import threading
+import time
+import xmlrpc.client
+
+import numpy as np
+import pytest
+
+import etasl_ros_control
+from etasl_ros_control.control.etasl_controller import fill_msg, matrix_to_quat, msg_to_value, quat_to_matrix
+from etasl_ros_control.exceptions import InputError
+
+etasl_ros_control.__path__ = pkgutil.extend_path(etasl_ros_control.__path__, "etasl_ros_control")
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+JOINTS = [f"joint_a{i}" for i in range(1, 7)]
+C = "etasl_controller_cmd"
+
+
+# -- ROS-free conversions --------------------------------------------------------------
+def test_quaternion_round_trip():
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+        R = quat_to_matrix(*q)
+        assert np.allclose(R.T @ R, np.eye(3)) and np.isclose(np.linalg.det(R), 1.0)
+        assert np.allclose(quat_to_matrix(*matrix_to_quat(R)), R)
+    with pytest.raises(InputError):
+        quat_to_matrix(0, 0, 0, 2.0)
+
+
+def test_message_conversions():
+    from geometry_msgs.msg import Pose, Wrench, WrenchStamped
+    p = Pose()
+    p.position.x, p.orientation.y = 0.5, 1.0
+    T = msg_to_value("Frame", p)
+    assert np.allclose(T[:3, :3], np.diag([-1.0, 1.0, -1.0])) and T[0, 3] == 0.5
+    w = WrenchStamped()
+    w.header.frame_id = "ft_frame"
+    w.wrench.force.z = 3.0
+    assert msg_to_value("WrenchStamped", w, "ft_frame")[2] == 3.0
+    with pytest.raises(InputError, match="frame"):
+        msg_to_value("WrenchStamped", w, "tool0")
+    out = Wrench()
+    fill_msg("Wrench", out, np.arange(6.0))
+    assert out.torque.z == 5.0
+
+
+# -- with ROS ---------------------------------------------------------------------------------
+BAD_TASK = "x = 1\nConstraint(ctx, name='broken', expr=undefined_name)\n"
+
+
+@pytest.fixture(scope="module")
+def node(roscore, tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("etasl")
+    bad = tmp / "bad_task.py"
+    bad.write_text(BAD_TASK)
+    with open(os.path.join(REPO, "urdf", "kr6r900sixx.urdf")) as fh:
+        urdf = fh.read()
+    task = "$(find etasl_ros_control)/config/tasks/demo_frame_target.py"
+    base = {"type": "etasl_ros_controllers/EtaslController", "joints": JOINTS, "task_specification": task}
+    params = {
+        "/use_sim_time": True,
+        "/robot_description": urdf,
+        "/" + C: dict(base, input={"names": ["target", "gain"], "types": ["Frame", "Scalar"]},
+                      output={"names": ["ee_frame", "error"], "types": ["Frame", "Scalar"]}),
+        "/stale_ctrl": dict(base, input={"names": ["gain"], "types": ["Scalar"]}, input_max_age=0.5),
+        "/bad_task": dict(base, task_specification=str(bad)),
+        "/no_joints": {"type": "etasl_ros_control/EtaslController", "task_specification": task},
+        "/bad_input_type": dict(base, input={"names": ["gain"], "types": ["Float"]}),
+        "/wrong_input": dict(base, input={"names": ["nonexistent"], "types": ["Scalar"]}),
+    }
+    m = xmlrpc.client.ServerProxy(roscore.uri)
+    for k, v in params.items():
+        assert m.setParam("/test", k, v)[0] == 1
+    log = open(tmp / "node.log", "w+")
+    proc = subprocess.Popen(["rosrun", "etasl_ros_control", "etasl_control_node", "_realtime:=false"],
+                            env=roscore.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    import rospy
+    try:
+        rospy.wait_for_service("/controller_manager/switch_controller", timeout=30)
+    except rospy.ROSException:
+        proc.kill()
+        log.seek(0)
+        pytest.fail("control node did not start: " + log.read()[-3000:])
+    node = type("Node", (), {"proc": proc, "log": log, "events": None, "env": roscore.env, "uri": roscore.uri,
+                             "roscore": roscore})
+    yield node
+    if node.events is not None:
+        node.events.close()
+    os.killpg(proc.pid, signal.SIGINT)
+    try:
+        proc.wait(15)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(5)
+    log.close()
+
+
+class EventTap:
+    """`rostopic echo` of an e_event topic in a subprocess; lines collected in a queue."""
+
+    def __init__(self, roscore, topic: str):
+        self.topic = topic
+        self.q: queue.Queue = queue.Queue()
+        self.proc = subprocess.Popen(["rostopic", "echo", "-p", topic], env=roscore.env, stdout=subprocess.PIPE,
+                                     stderr=subprocess.DEVNULL, text=True, start_new_session=True)
+        threading.Thread(target=self._read, daemon=True).start()
+        master = xmlrpc.client.ServerProxy(roscore.uri)
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline:
+            subs = dict((t, n) for t, n in master.getSystemState("/t")[2][1])
+            if topic in subs and any(n.startswith("/rostopic") for n in subs[topic]):
+                break
+            time.sleep(0.05)
+        time.sleep(0.5)   # the publisher connects to the new subscriber asynchronously
+
+    def _read(self):
+        for line in self.proc.stdout:
+            if not line.startswith("%"):
+                self.q.put(line.strip().split(",", 1)[-1])
+
+    def wait_for(self, pred, timeout: float = 30.0) -> str:
+        deadline = time.monotonic() + timeout
+        seen = []
+        while time.monotonic() < deadline:
+            try:
+                e = self.q.get(timeout=0.1)
+            except queue.Empty:
+                continue
+            seen.append(e)
+            if pred(e):
+                return e
+        raise AssertionError(f"no matching event on {self.topic}; saw {seen}")
+
+    def close(self):
+        os.killpg(self.proc.pid, signal.SIGINT)
+        try:
+            self.proc.wait(5)
+        except subprocess.TimeoutExpired:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+
+
+def run(node, *args, timeout=30):
+    return subprocess.run(list(args), env=node.env, capture_output=True, text=True, timeout=timeout)
+
+
+class Publishing:
+    """`rostopic pub -r 20 ...` in the background while the block runs."""
+
+    def __init__(self, node, *args):
+        self.proc = subprocess.Popen(["rostopic", "pub", "-r", "20", *args], env=node.env,
+                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        os.killpg(self.proc.pid, signal.SIGINT)
+        try:
+            self.proc.wait(5)
+        except subprocess.TimeoutExpired:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+            self.proc.wait(5)
+
+
+def cm(name, *fields):
+    import rospy
+    from etasl_ros_control import srv
+    cls = {"load_controller": srv.LoadController, "switch_controller": srv.SwitchController,
+           "list_controllers": srv.ListControllers, "unload_controller": srv.UnloadController}[name]
+    return rospy.ServiceProxy("/controller_manager/" + name, cls)(*fields)
+
+
+def states():
+    return {c.name: c.state for c in cm("list_controllers").controller}
+
+
+def wait_state(name, state, timeout=20.0):
+    deadline = time.monotonic() + timeout
+    while states().get(name) != state:
+        assert time.monotonic() < deadline, f"{name} is {states().get(name)}, expected {state}"
+        time.sleep(0.02)
+
+
+def activate(ctrl, cmd) -> bool:
+    import rospy
+    from etasl_ros_control.srv import Command
+    return rospy.ServiceProxy(f"/{ctrl}/activate_cmd", Command)(cmd).ok
+
+
+def wait_input(ctrl, n, timeout=20.0):
+    """Until ``ctrl`` has applied at least ``n`` good input messages (report counter)."""
+    deadline = time.monotonic() + timeout
+    while report()["controller_stats"][ctrl]["inputs_received"] < n:
+        assert time.monotonic() < deadline, "input never arrived"
+        time.sleep(0.02)
+
+
+def report():
+    import rospy
+    from std_srvs.srv import Trigger
+    return json.loads(rospy.ServiceProxy("/etasl_control_node/report", Trigger)().message)
+
+
+def test_bad_parameters_fail_load_with_clear_errors(node):
+    for n in ("no_joints", "bad_input_type", "wrong_input"):
+        assert not cm("load_controller", n).ok
+    time.sleep(0.2)
+    node.log.seek(0)
+    text = node.log.read()
+    assert "no_joints/joints must be a non-empty list" in text
+    assert "bad_input_type/input: 'gain' has type 'Float'" in text
+    assert "task has no input 'nonexistent'" in text
+
+
+def test_activate_cmd_monitor_event_and_inputs(node):
+    assert cm("load_controller", C).ok
+    node.events = EventTap(node.roscore, "/" + C + "/e_event")
+    assert cm("switch_controller", [C], [], 2, False, 0.0).ok
+    assert states()[C] == "running"
+    r = run(node, "rosservice", "call", f"/{C}/activate_cmd", "command: '+bogus_group'")
+    assert "ok: False" in r.stdout, r.stdout + r.stderr
+    r = run(node, "rosservice", "call", f"/{C}/activate_cmd", "command: '+global.circle'")
+    assert "ok: True" in r.stdout, r.stdout + r.stderr
+    # the circle group's monitor fires after 4 s and switches to hold within the cycle
+    assert node.events.wait_for(lambda e: e == "-global.circle +global.hold")
+    g = run(node, "rostopic", "echo", "-n", "1", f"/{C}/active_groups")
+    assert "global global.hold" in g.stdout and "circle" not in g.stdout, g.stdout
+    # a frame target via rostopic pub; 'follow' converges and fires "exit"
+    ee = run(node, "rostopic", "echo", "-n", "1", "-p", f"/{C}/ee_frame").stdout.splitlines()[-1].split(",")
+    x, y, z = (float(v) for v in ee[1:4])
+    pose = (f"{{position: {{x: {x + 0.04}, y: {y - 0.03}, z: {z - 0.05}}}, "
+            f"orientation: {{x: 0.0, y: 1.0, z: 0.0, w: 0.0}}}}")
+    with Publishing(node, f"/{C}/target", "geometry_msgs/Pose", pose):
+        wait_input(C, 1)
+        assert activate(C, "-global.hold +global.follow")
+        assert node.events.wait_for(lambda e: e == "exit")
+    err = run(node, "rostopic", "echo", "-n", "1", "-p", f"/{C}/error").stdout.splitlines()[-1].split(",")
+    assert float(err[1]) < 2e-3
+    rep = report()
+    assert rep["saturation_events"] == 0 and rep["guard_events"] == 0
+    assert rep["controller_stats"][C]["monitor_switch_cycles_max"] == 1
+    # thesis Listing 5.6: everything off from the command line
+    assert activate(C, "-global.*")
+
+
+def test_stop_service_brakes_and_holds(node):
+    import rospy
+    from std_srvs.srv import Trigger
+    from etasl_ros_control.srv import Command
+    assert rospy.ServiceProxy(f"/{C}/activate_cmd", Command)("+global.circle").ok
+    deadline = time.monotonic() + 20
+    while report()["max_abs_velocity"] < 1e-3:          # circling
+        assert time.monotonic() < deadline
+    assert rospy.ServiceProxy(f"/{C}/stop", Trigger)().success
+    while report()["max_abs_velocity"] > 0.0:           # braked to a standstill (within amax)
+        assert time.monotonic() < deadline
+    rep = report()
+    assert rep["controllers"][C] == "running" and rep["saturation_events"] == 0
+    assert rospy.ServiceProxy(f"/{C}/resume", Trigger)().success
+
+
+def test_nan_input_aborts_after_persisting_and_services_keep_answering(node):
+    assert states()[C] == "running"
+    with Publishing(node, f"/{C}/gain", "std_msgs/Float64", "data: .nan"):
+        e = node.events.wait_for(lambda e: e.startswith("error:"))
+    assert "input 'gain'" in e and "NaN" in e
+    wait_state(C, "aborted")
+    assert report()["controller_stats"][C]["bad_inputs"] >= 1
+    assert activate(C, "+global.hold")                   # still answering
+    assert cm("list_controllers").controller
+    # explicit restart; the input keeps its last good value
+    assert cm("switch_controller", [C], [], 2, False, 0.0).ok
+    wait_state(C, "running")
+    assert cm("switch_controller", [], [C], 2, False, 0.0).ok
+
+
+def test_stale_input_aborts(node, roscore):
+    assert cm("load_controller", "stale_ctrl").ok
+    tap = EventTap(roscore, "/stale_ctrl/e_event")     # after load: the topic exists then
+    try:
+        assert cm("switch_controller", ["stale_ctrl"], [], 2, False, 0.0).ok
+        e = tap.wait_for(lambda e: e.startswith("error:"))
+        assert "input 'gain' stale" in e
+        wait_state("stale_ctrl", "aborted")
+    finally:
+        tap.close()
+
+
+def test_failed_task_load_aborts_and_reports(node, roscore):
+    assert cm("load_controller", "bad_task").ok          # loads: services come up
+    tap = EventTap(roscore, "/bad_task/e_event")
+    try:
+        assert cm("switch_controller", ["bad_task"], [], 1, False, 0.0).ok
+        e = tap.wait_for(lambda e: e.startswith("error: task load failed"))
+        assert "bad_task.py" in e and "undefined_name" in e
+        assert states()["bad_task"] == "aborted"
+        r = run(node, "rosservice", "call", "/bad_task/activate_cmd", "command: '+global.hold'")
+        assert "ok: False" in r.stdout                     # answers, refuses: no task
+    finally:
+        tap.close()
+
+
+# -- ROS-free: the controller in the loop with the integrator -----------------------------------
+def _inproc(params_extra=None, limits_file="config/joint_limits.yaml"):
+    from etasl_ros_control.control.control_loop import ControlLoop
+    from etasl_ros_control.control.controller_base import ControllerEnv
+    from etasl_ros_control.control.controller_manager import ControllerManager
+    from etasl_ros_control.control.joint_limits import JointLimitsArrays, load_joint_limits
+    from etasl_ros_control.hardware.integrator import IntegratorHW
+    with open(os.path.join(REPO, "urdf", "kr6r900sixx.urdf")) as fh:
+        urdf = fh.read()
+    lim = JointLimitsArrays.from_limits(load_joint_limits(JOINTS, yaml_path=os.path.join(REPO, limits_file)))
+    hw = IntegratorHW(JOINTS, realtime=False)
+    hw.init()
+    p = {"type": "etasl_ros_control/EtaslController", "joints": JOINTS,
+         "task_specification": "config/tasks/demo_frame_target.py",
+         "input": {"names": ["target"], "types": ["Frame"]}}
+    p.update(params_extra or {})
+    env = ControllerEnv(limits=lim, robot_description=urdf)
+    m = ControllerManager(hw, {"e": p}.get, env)
+    loop = ControlLoop(hw, m, lim)
+    env.now = lambda: loop.time
+    assert m.load_controller("e"), m.last_error
+    assert m.switch_controller(["e"], [], 2)
+    return loop, m.get("e"), lim
+
+
+def _far_target(c):
+    T = np.eye(4)
+    T[:3, :3] = np.diag([-1.0, 1.0, -1.0])
+    T[:3, 3] = c.solver.output("ee_frame")[9:12] + np.array([0.15, -0.2, -0.1])
+    return T
+
+
+def test_inproc_switch_timing_and_limits():
+    loop, c, lim = _inproc()
+    assert c.request_activate("+global.circle") == (True, "")
+    assert c.solver.active_groups == ["global"]          # queued: applied at the next cycle boundary
+    loop.step()
+    assert "global.circle" in c.solver.active_groups
+    prev = np.zeros(6)
+    for _ in range(1100):                                 # the circle monitor fires at 4 s
+        loop.step()
+        v = loop.hw.velocity
+        assert np.all(np.abs(v) <= lim.max_velocity + 1e-12)
+        assert np.all(np.abs(v - prev) <= lim.max_acceleration * 0.004 + 1e-9)
+        prev = v.copy()
+    assert [e for _, e in c.event_log] == ["-global.circle +global.hold"]
+    assert c.stats["monitor_switch_cycles_max"] == 1    # the next cycle's QP uses the new groups
+    assert c.solver.active_groups == ["global", "global.hold"]
+    assert loop.report()["saturation_events"] == 0 and loop.report()["guard_events"] == 0
+
+
+def test_inproc_tool_speed_limit():
+    for limit in (0.0, 0.05):
+        loop, c, _ = _inproc({"tool_speed_limit": limit})
+        c.solver.set_input("target", _far_target(c))
+        assert c.request_activate("+global.follow")[0]
+        ps = []
+        for _ in range(500):
+            loop.step()
+            ps.append(c.solver.output("ee_frame")[9:12])
+        vmax = np.max(np.linalg.norm(np.diff(np.array(ps), axis=0), axis=1)) / 0.004
+        if limit:
+            assert vmax <= limit * 1.01
+        else:
+            assert vmax > 0.1                             # without it the tool goes much faster
+        assert loop.report()["saturation_events"] == 0
+
+
+def test_inproc_hold_brakes_within_acceleration_limits():
+    loop, c, lim = _inproc()
+    c.solver.set_input("target", _far_target(c))
+    c.request_activate("+global.follow")
+    for _ in range(100):
+        loop.step()
+    assert np.abs(loop.hw.velocity).max() > 0.05
+    c.hold(True)
+    prev = loop.hw.velocity.copy()
+    for _ in range(100):
+        loop.step()
+        assert np.all(np.abs(loop.hw.velocity - prev) <= lim.max_acceleration * 0.004 + 1e-9)
+        prev = loop.hw.velocity.copy()
+    assert np.abs(loop.hw.velocity).max() == 0.0 and c.state == "running"
+
+
+def test_inproc_position_interface_stock_rsi_mode():
+    loop, c, lim = _inproc({"command_interface": "position"})
+    assert c.claimed[0][0] == "hardware_interface::PositionJointInterface"
+    c.solver.set_input("target", _far_target(c))
+    c.request_activate("+global.follow")
+    q0 = loop.hw.position.copy()
+    for _ in range(300):
+        loop.step()
+        assert np.all(np.abs(loop.hw.velocity) <= lim.max_velocity + 1e-9)
+    assert np.abs(loop.hw.position - q0).max() > 0.05
+    assert c.solver.output("error")[0] < 0.2
