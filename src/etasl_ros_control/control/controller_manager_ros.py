@@ -21,7 +21,7 @@ from etasl_ros_control.srv import (ListControllers, ListControllersResponse, Lis
                                    UnloadControllerResponse)
 
 from .controller_manager import ControllerManager
-from .rt_sched import normal_priority
+from .realtime import normal_priority
 
 log = logging.getLogger(__name__)
 

@@ -46,7 +46,7 @@ from ..control.controller_base import ControllerEnv
 from ..control.controller_manager import STRICT, ControllerManager
 from ..control.controller_manager_ros import ControllerManagerRos, ros_param_source
 from ..control.joint_limits import JointLimitsArrays, load_joint_limits
-from ..control.rt_sched import normal_priority, set_process_fifo
+from ..control.realtime import normal_priority, set_process_fifo
 from ..exceptions import EtaslError
 
 KR6_JOINTS = [f"joint_a{i}" for i in range(1, 7)]
