@@ -1,0 +1,134 @@
+<?xml version="1.0"?>
+<!-- The peg-in-hole application (thesis chapters 6-7): 5 pegs into the bar.
+       roslaunch etasl_ros_control smach_peg.launch                 # everything simulated
+       roslaunch etasl_ros_control smach_peg.launch sim:=false      # real robot over RSI, devices simulated
+       roslaunch etasl_ros_control smach_peg.launch sim:=false connected:=true   # every device real
+     sim:=true runs robot (RSI simulator behind the real kuka_rsi driver, or hardware:=integrator),
+     gripper, F/T sensor and camera simulated; the run report goes to report_dir/<time>/. -->
+<launch>
+  <arg name="sim" default="true" doc="simulate robot, gripper, sensor and camera"/>
+  <arg name="connected" default="false" doc="with sim:=false: true = real gripper/sensor/camera too"/>
+  <arg name="hardware" default="kuka_rsi" doc="kuka_rsi (with sim: the RSI simulator behind the driver) or integrator"/>
+  <arg name="free_running" default="false" doc="hardware:=integrator only: free-running with /use_sim_time"/>
+  <arg name="speed" default="1.0" doc="task speed input (scales the gains)"/>
+  <arg name="peg_set" default="h6" doc="loose | d9 | h6"/>
+  <arg name="seed" default="1"/>
+  <arg name="noise" default="true" doc="camera noise (sigma 0.2 mm, 0.05 deg)"/>
+  <arg name="n_scans" default="8" doc="camera scans averaged per request"/>
+  <arg name="n_pegs" default="5"/>
+  <arg name="plot" default="false" doc="rqt_plot of the joint velocities, as the original"/>
+  <arg name="rviz" default="false"/>
+  <arg name="record" default="false" doc="rosbag of the run into report_dir"/>
+  <arg name="report_dir" default="$(find etasl_ros_control)/results"/>
+  <arg name="latest" default="" doc="also copy the report to report_dir/latest (make sim: sim-latest)"/>
+  <arg name="exit_on_done" default="false" doc="end the launch when the report is written"/>
+  <arg name="stage_timeout" default="20.0" doc="[s] ROS time per motion stage"/>
+  <arg name="rt_priority" default="0" doc="SCHED_FIFO priority of the control loop (0: none)"/>
+  <!-- device addresses -->
+  <arg name="rsi_port" default="49152" doc="host RSI UDP port"/>
+  <arg name="rsi_io_process" default="true" doc="RSI socket I/O in a child process (answers in time on a loaded host)"/>
+  <arg name="rsi_bind" default="$(eval '127.0.0.1' if arg('sim') else '0.0.0.0')"/>
+  <arg name="gripper_transport" default="tcp" doc="tcp (Modbus TCP) or rtu (serial)"/>
+  <arg name="gripper_address" default="$(eval '127.0.0.1' if arg('sim') or not arg('connected') else '192.168.1.11')"/>
+  <arg name="gripper_port" default="$(eval 5020 if arg('sim') or not arg('connected') else 502)"/>
+  <arg name="gripper_device" default="/dev/ttyUSB0"/>
+  <arg name="netft_address" default="$(eval '127.0.0.1' if arg('sim') or not arg('connected') else '192.168.1.1')"/>
+  <arg name="netft_port" default="$(eval 49153 if arg('sim') or not arg('connected') else 49152)"/>
+  <arg name="camera_prefix" default="/camera/parts"/>
+
+  <arg name="rsi_port_hex" value="$(eval '%04X' % int(arg('rsi_port')))"/>
+  <arg name="sim_devices" value="$(eval arg('sim') or not arg('connected'))"/>
+  <arg name="use_sim_time" value="$(eval arg('sim') and arg('hardware') == 'integrator' and arg('free_running'))"/>
+
+  <!-- staleness: the NetF/T stream is paced in wall time; a free-running ROS clock runs ahead of it -->
+  <arg name="netft_input_max_age" value="$(eval 5.0 if arg('use_sim_time') else 1.0)" doc="[s] ROS time"/>
+  <arg name="netft_driver_max_age" value="$(eval 2.0 if arg('sim_devices') else 0.2)" doc="[s] wall time"/>
+
+  <param name="/use_sim_time" value="$(arg use_sim_time)"/>
+  <param name="robot_description" textfile="$(find etasl_ros_control)/urdf/peg_cell.urdf"/>
+  <rosparam command="load" file="$(find etasl_ros_control)/config/smach_peg.yaml" subst_value="true"/>
+
+  <!-- robot: control node (hardware + controller manager + 250 Hz loop) -->
+  <node name="etasl_control_node" pkg="etasl_ros_control" type="etasl_control_node" output="screen" required="true">
+    <param name="hardware" value="$(arg hardware)"/>
+    <param name="realtime" value="$(eval not arg('use_sim_time'))"/>
+    <param name="joint_limits_file" value="$(find etasl_ros_control)/config/joint_limits.yaml"/>
+    <param name="rt_priority" value="$(arg rt_priority)"/>
+    <rosparam param="rsi" subst_value="true">{bind_host: $(arg rsi_bind), bind_port: $(arg rsi_port), io_process: $(arg rsi_io_process)}</rosparam>
+  </node>
+  <node if="$(eval arg('sim') and arg('hardware') == 'kuka_rsi')" name="kuka_rsi_simulator" pkg="etasl_ros_control"
+        type="kuka_rsi_simulator" output="log"
+        launch-prefix="bash -c 'until grep -qi &quot;:$(arg rsi_port_hex) 0\{8\}:0000 07&quot; /proc/net/udp; do sleep 0.1; done; sleep 1; exec &quot;$0&quot; &quot;$@&quot;'">
+    <!-- like the KRL program, RSI starts once the host is listening (its UDP port is bound) -->
+    <param name="host" value="127.0.0.1"/>
+    <param name="port" value="$(arg rsi_port)"/>
+  </node>
+  <node name="jsc_spawner" pkg="etasl_ros_control" type="spawner" output="screen" args="joint_state_controller"/>
+  <node name="etasl_spawner" pkg="etasl_ros_control" type="spawner" output="screen" args="--timeout 60 etasl_controller_cmd"/>
+  <node name="speed" pkg="rostopic" type="rostopic" args="pub -l /etasl_controller_cmd/speed std_msgs/Float64 'data: $(arg speed)'"/>
+  <node name="robot_state_publisher" pkg="robot_state_publisher" type="robot_state_publisher"/>
+
+  <!-- gripper: simulator (Modbus TCP on loopback) + the real driver -->
+  <node if="$(arg sim_devices)" name="robotiq_2f_simulator" pkg="etasl_ros_control" type="robotiq_2f_simulator"
+        output="log" args="--port $(arg gripper_port)"/>
+  <node name="robotiq_2f_driver" pkg="etasl_ros_control" type="robotiq_2f_driver" output="log">
+    <param name="transport" value="$(arg gripper_transport)"/>
+    <param name="address" value="$(arg gripper_address)"/>
+    <param name="port" value="$(arg gripper_port)"/>
+    <param name="device" value="$(arg gripper_device)"/>
+  </node>
+
+  <!-- force/torque: simulator (RDT over UDP on loopback) + the real driver -->
+  <node if="$(arg sim_devices)" name="netft_simulator" pkg="etasl_ros_control" type="netft_simulator"
+        output="log" args="--port $(arg netft_port)"/>
+  <node name="netft_driver" pkg="etasl_ros_control" type="netft_driver" output="log">
+    <param name="address" value="$(arg netft_address)"/>
+    <param name="port" value="$(arg netft_port)"/>
+    <param name="frame_id" value="ft_frame"/>
+    <param name="max_age" value="$(arg netft_driver_max_age)"/>
+    <param name="rate" value="250"/>   <!-- [Hz] one record per control cycle -->
+    <remap from="netft_data" to="/etasl_controller_cmd/netft_data"/>
+  </node>
+
+  <!-- scene + camera (simulated world), glue to the device simulators, pose republisher -->
+  <group if="$(arg sim_devices)">
+    <node name="scene_simulator" pkg="etasl_ros_control" type="scene_simulator" output="log">
+      <param name="peg_set" value="$(arg peg_set)"/>
+      <param name="seed" value="$(arg seed)"/>
+      <param name="noise" value="$(arg noise)"/>
+      <param name="camera_prefix" value="$(arg camera_prefix)"/>
+    </node>
+    <node name="sim_bridge" pkg="etasl_ros_control" type="sim_bridge" output="log"/>
+  </group>
+  <node name="pose_republisher" pkg="etasl_ros_control" type="pose_republisher" output="log">
+    <param name="controller" value="etasl_controller_cmd"/>
+    <param name="camera_prefix" value="/camera/averaged"/>
+    <param name="rate_hz" value="0"/>
+    <remap from="~active_group" to="/etasl_controller_cmd/active_groups"/>
+  </node>
+
+  <!-- the sequence and the run report -->
+  <node name="peg_sequence" pkg="etasl_ros_control" type="peg_sequence" output="screen">
+    <param name="n_pegs" value="$(arg n_pegs)"/>
+    <param name="n_scans" value="$(arg n_scans)"/>
+    <param name="camera_prefix" value="$(arg camera_prefix)"/>
+    <param name="averaged_prefix" value="/camera/averaged"/>
+    <param name="scan_service" value="/scene_simulator/scan"/>
+    <param name="bias_service" value="/netft_driver/bias"/>
+    <param name="stop_service" value="/etasl_control_node/stop"/>
+    <param name="stage_timeout" value="$(arg stage_timeout)"/>
+    <param name="start_delay" value="1.0"/>
+  </node>
+  <node name="run_report" pkg="etasl_ros_control" type="run_report" output="screen" required="$(arg exit_on_done)">
+    <param name="report_dir" value="$(arg report_dir)"/>
+    <param name="latest" value="$(arg latest)"/>
+    <param name="wrench_topic" value="/etasl_controller_cmd/netft_data"/>
+    <param name="exit_on_done" value="$(arg exit_on_done)"/>
+  </node>
+
+  <node if="$(arg record)" name="record" pkg="rosbag" type="record"
+        args="-o $(arg report_dir)/peg /joint_states /etasl_controller_cmd/e_event /etasl_controller_cmd/active_groups /etasl_controller_cmd/netft_data /scene_simulator/state /peg_sequence/state /tf"/>
+  <node if="$(arg plot)" name="plot" pkg="rqt_plot" type="rqt_plot"
+        args="/joint_states/velocity[0] /joint_states/velocity[1] /joint_states/velocity[2] /joint_states/velocity[3] /joint_states/velocity[4] /joint_states/velocity[5]"/>
+  <node if="$(arg rviz)" name="rviz" pkg="rviz" type="rviz" args="-d $(find etasl_ros_control)/config/peg.rviz"/>
+</launch>

@@ -1,0 +1,104 @@
+"""peg_sequence node: runs the peg-in-hole SMACH machine once and publishes its result.
+
+:ROS Parameters:
+    ``~controller`` (str, ``etasl_controller_cmd``), ``~n_pegs`` (int, 5),
+    ``~scan_service`` (str, ``/scene_simulator/scan``), ``~n_scans`` (int, 8),
+    ``~camera_prefix`` (str, ``/camera/parts``), ``~averaged_prefix`` (str, ``/camera/averaged``),
+    ``~bias_service`` (str, ''), ``~stop_service`` (str, ''),
+    ``~stage_timeout`` (float, s ROS time, 20), ``~gripper_timeout`` (float, s, 5),
+    ``~max_retries`` (int, 1), ``~start_delay`` (float, s ROS time, 0.5): wait before starting,
+    ``~wait_timeout`` (float, s wall, 60): how long to wait for the controller's activate_cmd,
+    ``~exit_on_done`` (bool, false): shut the node down after the result.
+
+:Topics:
+    out: ``~state`` (std_msgs/String, latched): active state, on every transition;
+    ``~progress`` (String JSON, one per placed peg); ``~result`` (String JSON, latched):
+    ``{outcome, reason, pegs: [{peg, retries, time_s, state}], makespan_s}``.
+
+:Services:
+    ``~stop`` (std_srvs/Trigger): abort the running sequence (robot held, reason "stop requested").
+"""
+from __future__ import annotations
+
+import json
+import threading
+
+
+def main() -> None:
+    import rospy
+    from std_msgs.msg import String
+    from std_srvs.srv import Trigger, TriggerResponse
+
+    from ..sequence.peg import PegProgress, PegSequenceConfig, build_peg_machine
+    from ..sequence.states import EventListener, StopFlag
+
+    rospy.init_node("peg_sequence")
+    import smach
+    smach.set_loggers(rospy.loginfo, rospy.logwarn, lambda *a: None, rospy.logerr)  # no per-state debug spam
+    cfg = PegSequenceConfig(
+        controller=rospy.get_param("~controller", "etasl_controller_cmd"),
+        n_pegs=int(rospy.get_param("~n_pegs", 5)),
+        scan_service=rospy.get_param("~scan_service", "/scene_simulator/scan"),
+        n_scans=int(rospy.get_param("~n_scans", 8)),
+        camera_prefix=rospy.get_param("~camera_prefix", "/camera/parts"),
+        averaged_prefix=rospy.get_param("~averaged_prefix", "/camera/averaged"),
+        bias_service=rospy.get_param("~bias_service", ""),
+        stop_service=rospy.get_param("~stop_service", ""),
+        stage_timeout_s=float(rospy.get_param("~stage_timeout", 20.0)),
+        gripper_timeout_s=float(rospy.get_param("~gripper_timeout", 5.0)),
+        max_retries=int(rospy.get_param("~max_retries", 1)))
+    state_pub = rospy.Publisher("~state", String, queue_size=10, latch=True)
+    progress_pub = rospy.Publisher("~progress", String, queue_size=10)
+    result_pub = rospy.Publisher("~result", String, queue_size=1, latch=True)
+    stop = StopFlag()
+
+    def on_stop(_req):
+        stop.set("stop requested")
+        return TriggerResponse(success=True, message="stop requested")
+    rospy.Service("~stop", Trigger, on_stop)
+
+    listener = EventListener(f"/{cfg.controller}/e_event")
+    def on_progress(s: str) -> None:
+        progress_pub.publish(String(s))
+        p = json.loads(s)["progress"]
+        rospy.loginfo("peg %d placed in %.2f s (retries %d)", p["peg"], p.get("time_s", 0.0), p["retries"])
+    progress = PegProgress(cfg.n_pegs, on_progress)
+    sm = build_peg_machine(cfg, listener, stop, progress, rospy.get_time)
+
+    def on_transition(ud, states):
+        state_pub.publish(String(" ".join(sm.get_active_states())))
+    sm.register_transition_cb(on_transition)
+    sm.register_start_cb(on_transition)
+    state_pub.publish(String("WAITING"))
+    try:
+        rospy.wait_for_service(f"/{cfg.controller}/activate_cmd", timeout=float(rospy.get_param("~wait_timeout", 60.0)))
+    except rospy.ROSException:
+        result_pub.publish(String(json.dumps({"outcome": "aborted", "reason": "controller not available",
+                                              "pegs": progress.as_list(), "makespan_s": 0.0})))
+        rospy.logerr("peg_sequence: controller %s not available", cfg.controller)
+        rospy.spin()
+        return
+    delay = float(rospy.get_param("~start_delay", 0.5))
+    t_wait = rospy.get_time() + delay
+    while not rospy.is_shutdown() and rospy.get_time() < t_wait:
+        rospy.sleep(0.01)
+    t0 = rospy.get_time()
+    result: dict = {}
+
+    def run():
+        try:
+            outcome = sm.execute()
+        except Exception as e:  # the machine must never take the node down
+            outcome, sm.userdata.reason = "aborted", f"{type(e).__name__}: {e}"
+        reason = sm.userdata.reason if outcome != "succeeded" else ""
+        result.update(outcome=outcome, reason=reason, pegs=progress.as_list(), makespan_s=rospy.get_time() - t0)
+        state_pub.publish(String(outcome.upper()))
+        result_pub.publish(String(json.dumps(result)))
+        (rospy.loginfo if outcome == "succeeded" else rospy.logerr)("peg_sequence: %s %s", outcome, reason)
+        if rospy.get_param("~exit_on_done", False):
+            rospy.signal_shutdown("sequence done")
+
+    th = threading.Thread(target=run, daemon=True)
+    th.start()
+    rospy.on_shutdown(lambda: (sm.request_preempt(), th.join(2.0)))
+    rospy.spin()

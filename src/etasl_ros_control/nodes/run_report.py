@@ -1,0 +1,293 @@
+"""run_report node: records a peg run and writes ``<report_dir>/<time>/report.json`` + plots.
+
+Records ``/joint_states`` (arm joints), ``/<controller>/e_event``,
+``/<controller>/active_groups``, ``/<controller>/ee_frame``, the wrench topic,
+the scene state and the sequence's state/progress/result. When the sequence
+publishes its result it asks the control node for its loop report (compute
+times, saturation events, RSI counters) and writes the report (see
+:mod:`etasl_ros_control.report`); one progress line per placed peg goes to stdout.
+
+:ROS Parameters:
+    ``~controller`` (str, ``etasl_controller_cmd``), ``~report_dir`` (str, package ``results/``),
+    ``~latest`` (str, ''): also copy the run to ``<report_dir>/<latest>`` (``make sim``: ``sim-latest``),
+    ``~wrench_topic`` (str, ``/netft_data``, WrenchStamped), ``~scene_state`` (str,
+    ``/scene_simulator/state``), ``~sequence`` (str, ``/peg_sequence``),
+    ``~control_report`` (str, ``/etasl_control_node/report``), ``~joint_limits_file`` (str,
+    package ``config/joint_limits.yaml``), ``~limit_tolerance`` (float, 0.02: relative slack
+    of the velocity/acceleration check), ``~period`` (float, s, 0.004: control period the
+    sample spacing is snapped to), ``~exit_on_done`` (bool, false).
+"""
+from __future__ import annotations
+
+import json
+import os
+import threading
+
+import numpy as np
+
+PKG_DIR = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
+JOINTS = [f"joint_a{i}" for i in range(1, 7)]
+MOTION = ("pickup_lineup", "pickup_closein", "lift", "insertion_lineup", "insert", "retract")
+
+
+def _group_name(g: str) -> str:
+    return g[7:] if g.startswith("global.") else g
+
+
+def motion_segments(groups: list[tuple[float, str]], t: np.ndarray, q: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(q_start, q_end) per period with a motion group active (groups: (t, active) on change)."""
+    segs = []
+    for k, (t0, active) in enumerate(groups):
+        names = [_group_name(g) for g in active.split()]
+        if not any(n == "home" or n.rsplit("_", 1)[0] in MOTION for n in names):
+            continue
+        t1 = groups[k + 1][0] if k + 1 < len(groups) else (t[-1] if len(t) else t0)
+        i0, i1 = np.searchsorted(t, [t0, t1])
+        if len(t) == 0 or i0 >= len(t):
+            continue
+        segs.append((q[min(i0, len(t) - 1)], q[min(max(i1 - 1, i0), len(t) - 1)]))
+    return segs
+
+
+def count_limit_violations(t: np.ndarray, qd: np.ndarray, vmax: np.ndarray, amax: np.ndarray,
+                           tol: float = 0.02, period: float = 0.004) -> int:
+    """Samples with |qdot| > vmax (1+tol) or |finite-difference qddot| > amax (1+tol).
+
+    The differences use the sample spacing snapped to whole control periods (the stamps
+    of an RSI loop jitter by the datagram arrival; the velocities are per cycle).
+    """
+    if len(t) < 2:
+        return 0
+    n = int(np.count_nonzero(np.any(np.abs(qd) > vmax * (1 + tol), axis=1)))
+    dt = np.diff(t)
+    if period > 0:
+        dt = np.round(dt / period) * period
+    ok = dt > 1e-6
+    acc = np.diff(qd, axis=0)[ok] / dt[ok, None]
+    return n + int(np.count_nonzero(np.any(np.abs(acc) > amax * (1 + tol), axis=1)))
+
+
+def main() -> None:
+    import rospy
+    from geometry_msgs.msg import Pose, WrenchStamped
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+    from std_srvs.srv import Trigger
+
+    from ..control.joint_limits import JointLimitsArrays, load_joint_limits
+    from ..report import Samples, build_report, write_report
+    from ..sequence.lower_bound import path_lower_bound
+
+    rospy.init_node("run_report")
+    ctrl = rospy.get_param("~controller", "etasl_controller_cmd")
+    seq = rospy.get_param("~sequence", "/peg_sequence")
+    report_dir = rospy.get_param("~report_dir", "") or os.path.join(PKG_DIR, "results")
+    latest = rospy.get_param("~latest", "")
+    tol = float(rospy.get_param("~limit_tolerance", 0.02))
+    lim_file = rospy.get_param("~joint_limits_file", "") or os.path.join(PKG_DIR, "config", "joint_limits.yaml")
+    lim = JointLimitsArrays.from_limits(load_joint_limits(JOINTS, lim_file))
+    lock = threading.Lock()
+    js_t, js_q, js_v = [], [], []
+    ee_t, ee_p = [], []
+    w_t, w = [], []
+    groups: list[tuple[float, str]] = []
+    events: list[tuple[float, str]] = []
+    states: list[tuple[float, str]] = []
+    latencies: list[float] = []
+    scene = {}
+    idx = {}
+
+    def on_js(m):
+        if not idx:
+            if not all(j in m.name for j in JOINTS):
+                return
+            idx.update({j: m.name.index(j) for j in JOINTS})
+        if len(m.name) <= max(idx.values()) or m.name[idx["joint_a1"]] != "joint_a1":
+            return
+        with lock:
+            js_t.append(m.header.stamp.to_sec() if m.header.stamp.to_sec() > 0 else rospy.get_time())
+            js_q.append([m.position[idx[j]] for j in JOINTS])
+            js_v.append([m.velocity[idx[j]] for j in JOINTS] if len(m.velocity) == len(m.name) else [np.nan] * 6)
+
+    seq_latencies: list[float] = []
+
+    def on_groups(m):
+        t = rospy.get_time()
+        with lock:
+            prev = set(groups[-1][1].split()) if groups else set()
+            cur = " ".join(_group_name(g) for g in m.data.split() if g != "global")
+            groups.append((t, cur))
+            added = set(cur.split()) - prev
+            if not added:
+                return
+            # monitor switch: the e_event that named the group; else the sequence state that asked
+            if events and t - events[-1][0] < 1.0 and any(f"+global.{g}" in events[-1][1].split() for g in added):
+                latencies.append((t - events[-1][0]) * 1e3)
+            elif states and t - states[-1][0] < 2.0 and states[-1][1].split()[0].split("_")[0] in (
+                    "LIFT", "RETRACT", "PICKUP", "GO", "STOP"):
+                seq_latencies.append((t - states[-1][0]) * 1e3)
+
+    def on_event(m):
+        with lock:
+            events.append((rospy.get_time(), m.data))
+
+    def on_ee(m):
+        with lock:
+            ee_t.append(rospy.get_time())
+            ee_p.append([m.position.x, m.position.y, m.position.z])
+
+    def on_wrench(m):
+        with lock:
+            w_t.append(m.header.stamp.to_sec() if m.header.stamp.to_sec() > 0 else rospy.get_time())
+            f, tq = m.wrench.force, m.wrench.torque
+            w.append([f.x, f.y, f.z, tq.x, tq.y, tq.z])
+
+    def on_scene(m):
+        try:
+            scene.update(json.loads(m.data))
+        except ValueError:
+            pass
+
+    def on_state(m):
+        with lock:
+            states.append((rospy.get_time(), m.data))
+
+    def on_progress(m):
+        try:
+            p = json.loads(m.data)["progress"]
+            print(f"[peg {p['peg']}] placed in {p.get('time_s', 0.0):.2f} s, retries {p['retries']}", flush=True)
+        except (ValueError, KeyError, TypeError):
+            pass
+
+    done = threading.Event()
+    result: dict = {}
+
+    def on_result(m):
+        try:
+            result.update(json.loads(m.data))
+        except ValueError:
+            result.update(outcome="aborted", reason="unreadable sequence result")
+        done.set()
+
+    subs = [rospy.Subscriber("/joint_states", JointState, on_js, queue_size=500),
+            rospy.Subscriber(f"/{ctrl}/active_groups", String, on_groups, queue_size=50),
+            rospy.Subscriber(f"/{ctrl}/e_event", String, on_event, queue_size=100),
+            rospy.Subscriber(f"/{ctrl}/ee_frame", Pose, on_ee, queue_size=500),
+            rospy.Subscriber(rospy.get_param("~wrench_topic", "/netft_data"), WrenchStamped, on_wrench, queue_size=500),
+            rospy.Subscriber(rospy.get_param("~scene_state", "/scene_simulator/state"), String, on_scene, queue_size=5),
+            rospy.Subscriber(f"{seq}/state", String, on_state, queue_size=50),
+            rospy.Subscriber(f"{seq}/progress", String, on_progress, queue_size=10),
+            rospy.Subscriber(f"{seq}/result", String, on_result, queue_size=1)]
+    written = {"path": ""}
+
+    write_lock = threading.Lock()
+
+    def write(outcome_default: str = "incomplete") -> None:
+        with write_lock:
+            if not written["path"]:
+                _write(outcome_default)
+
+    def _write(outcome_default: str) -> None:
+        ctl = {}
+        try:
+            rospy.wait_for_service(rospy.get_param("~control_report", "/etasl_control_node/report"), timeout=1.0)
+            r = rospy.ServiceProxy(rospy.get_param("~control_report", "/etasl_control_node/report"), Trigger)()
+            ctl = json.loads(r.message) if r.success else {}
+        except (rospy.ROSException, rospy.ServiceException, ValueError):
+            pass
+        with lock:
+            t = np.array(js_t)
+            q = np.array(js_q) if js_q else np.zeros((0, 6))
+            v = np.array(js_v) if js_v else np.zeros((0, 6))
+            g = list(groups)
+            st = list(states)
+            wt, wa = np.array(w_t), (np.array(w) if w else np.zeros((0, 6)))
+            et, ep = np.array(ee_t), (np.array(ee_p) if ee_p else np.zeros((0, 3)))
+            lat = list(latencies)
+            slat = list(seq_latencies)
+            ev = list(events)
+        if len(v) and np.all(np.isnan(v)) and len(t) > 1:
+            v = np.gradient(q, t, axis=0)
+        segs = motion_segments(g, t, q)
+        grip = []
+        for k, (ts, name) in enumerate(st):
+            if name.startswith("CLOSE_") or name.startswith("RELEASE_"):
+                t1 = st[k + 1][0] if k + 1 < len(st) else ts
+                grip.append(max(0.0, t1 - ts))
+        lb = path_lower_bound(segs, lim.max_velocity, lim.max_acceleration, grip) if segs else None
+        spegs = (scene.get("pegs") or {})
+        pegs = []
+        for p in result.get("pegs", []):
+            i = p["peg"]
+            sp = spegs.get(f"peg_{i}", {})
+            spans = [(a, b) for a, b in _insert_spans(g, i, float(t[-1]) if len(t) else 0.0)]
+            fmax = 0.0
+            for a, b in spans:
+                sel = (wt >= a) & (wt <= b)
+                if np.any(sel):
+                    fmax = max(fmax, float(np.linalg.norm(wa[sel, :3], axis=1).max()))
+            lat_e, de = sp.get("lateral_error_at_entry_m"), sp.get("depth_error_m")
+            inserted = bool(sp.get("passed")) if sp else p.get("state") == "placed"
+            pegs.append({"peg": i, "inserted": inserted, "time_s": p.get("time_s"),
+                         "lateral_error_mm": None if lat_e is None else lat_e * 1e3,
+                         "depth_error_mm": None if de is None else de * 1e3, "max_force_n": fmax,
+                         "retries": p.get("retries", 0), "scene_state": sp.get("state")})
+        t0 = g[0][0] if g else (t[0] if len(t) else 0.0)
+        hw = ctl.get("hw_counters", {}) or {}
+        sat = int(ctl.get("saturation_events", 0) or 0) + int(hw.get("saturation_events", 0) or 0)
+        late = int(hw.get("late_replies", 0) or 0) + int(hw.get("missed_replies", 0) or 0)
+        rep = build_report(
+            pegs, makespan_s=result.get("makespan_s", float(t[-1] - t[0]) if len(t) > 1 else 0.0),
+            lower_bound_s=lb, limit_violations=count_limit_violations(t, v, lim.max_velocity, lim.max_acceleration, tol,
+                                                    float(rospy.get_param("~period", 0.004))),
+            saturation_events=sat, late_rsi_replies=late,
+            rsi_late_commands=int(hw.get("late_commands", 0) or 0),
+            rsi_braking_replies=int(hw.get("braking_replies", 0) or 0),
+            cycle_compute_ms={"p50": ctl.get("compute_p50_ms"), "p99": ctl.get("compute_p99_ms"),
+                              "max": ctl.get("compute_max_ms")},
+            switch_latency_ms=_latency_summary(lat, slat),
+            outcome=result.get("outcome", outcome_default), reason=result.get("reason", ""),
+            harness="ROS launch", peg_set=scene.get("peg_set"), control_loop=ctl,
+            lb_segments=len(segs), gripper_times_s=grip, events=[[a - (g[0][0] if g else 0.0), b] for a, b in ev])
+        samples = Samples(t=t - t0 if len(t) else t, q=q if len(q) else None, qdot=v if len(v) else None,
+                          joint_names=JOINTS, vmax=lim.max_velocity, amax=lim.max_acceleration,
+                          tip=ep if len(ep) else None, wrench_t=wt - t0 if len(wt) else None,
+                          wrench=wa if len(wa) else None, groups=[(a - t0, b) for a, b in g])
+        if samples.tip is not None and len(et) and len(t):
+            samples.tip = np.column_stack([np.interp(t, et, ep[:, k]) for k in range(3)])
+        path = write_report(rep, report_dir, samples, latest=latest or None)
+        written["path"] = path
+        print(f"run report: {path}", flush=True)
+        print(json.dumps({"outcome": rep["outcome"], "inserted": rep["inserted"], "makespan_s": rep["makespan_s"],
+                          "lower_bound_s": rep["lower_bound_s"], "lb_ratio": rep["lb_ratio"]}), flush=True)
+
+    rospy.on_shutdown(lambda: write("incomplete"))
+    while not rospy.is_shutdown() and not done.wait(0.1):
+        pass
+    if done.is_set():
+        rospy.sleep(0.3)
+        write()
+        if rospy.get_param("~exit_on_done", False):
+            rospy.signal_shutdown("report written")
+    rospy.spin()
+
+
+def _latency_summary(monitor: list, sequence: list) -> dict:
+    """Switch latencies [ms]: monitor switches (e_event -> active_groups, both as received here)
+    and sequence switches (sequence state entered -> active_groups)."""
+    def s(v):
+        return {"p50": float(np.median(v)) if v else None, "max": float(max(v)) if v else None, "n": len(v)}
+    both = list(monitor) + list(sequence)
+    return {**s(both), "monitor": s(monitor), "sequence": s(sequence)}
+
+
+def _insert_spans(groups, i: int, t_end: float):
+    spans, t0 = [], None
+    for t, active in list(groups) + [(t_end, "")]:
+        on = f"insert_{i}" in active.split()
+        if on and t0 is None:
+            t0 = t
+        elif not on and t0 is not None:
+            spans.append((t0, t))
+            t0 = None
+    return spans

@@ -1,0 +1,93 @@
+"""sim_bridge node: glue between the scene simulator and the device simulators (``sim:=true``).
+
+* ``/scene_simulator/contact_wrench`` (WrenchStamped, ft_frame) -> ``/netft_simulator/wrench``
+  (geometry_msgs/Wrench, what the NetF/T simulator streams; the types differ, so a remap
+  alone connects nothing).
+* ``/robotiq_2f_simulator/object_position`` (Float64, counts): the finger position at which a
+  peg between the fingers is touched (NaN: no peg), from the robot's ``peg_tip`` pose
+  (forward kinematics of ``/joint_states``) and the scene's peg positions
+  (``/scene_simulator/state``), with the layout's grasp tolerances.
+
+:ROS Parameters:
+    ``~layout`` (str, package default), ``~urdf`` (str, package ``urdf/kr6r900sixx.urdf``),
+    ``~stroke_mm`` (float, 85: 2F-85 opening at count 0), ``~rate_hz`` (float, 50).
+"""
+from __future__ import annotations
+
+import json
+import math
+import threading
+
+import numpy as np
+
+
+def object_counts(diameter_m: float, stroke_mm: float = 85.0) -> float:
+    """Finger position [counts 0..255] at which a peg of ``diameter_m`` is touched."""
+    return float(np.clip((stroke_mm - diameter_m * 1e3) / stroke_mm * 255.0, 0.0, 255.0))
+
+
+def main() -> None:
+    import rospy
+    from geometry_msgs.msg import Wrench, WrenchStamped
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64, String
+
+    from ..devices.peg_geometry import load_layout
+    from ..devices.scene_sim import ARM_JOINTS, ToolKinematics
+
+    rospy.init_node("sim_bridge")
+    layout = load_layout(rospy.get_param("~layout", "") or None)
+    kin = ToolKinematics(rospy.get_param("~urdf", "") or None)
+    stroke = float(rospy.get_param("~stroke_mm", 85.0))
+    g = layout.grasp
+    w_pub = rospy.Publisher("/netft_simulator/wrench", Wrench, queue_size=5)
+    o_pub = rospy.Publisher("/robotiq_2f_simulator/object_position", Float64, queue_size=1, latch=True)
+    lock = threading.Lock()
+    st = {"q": None, "pegs": {}}
+
+    def on_wrench(m):
+        w_pub.publish(m.wrench)
+
+    def on_js(m):
+        try:
+            q = [m.position[m.name.index(j)] for j in ARM_JOINTS]
+        except ValueError:
+            return
+        with lock:
+            st["q"] = q
+
+    def on_scene(m):
+        try:
+            d = json.loads(m.data)
+        except ValueError:
+            return
+        with lock:
+            st["pegs"] = d.get("pegs", {}) or {}
+
+    rospy.Subscriber("/scene_simulator/contact_wrench", WrenchStamped, on_wrench, queue_size=5)
+    rospy.Subscriber("/joint_states", JointState, on_js, queue_size=5)
+    rospy.Subscriber("/scene_simulator/state", String, on_scene, queue_size=2)
+    rate = rospy.Rate(float(rospy.get_param("~rate_hz", 50.0)))
+    last = None
+    while not rospy.is_shutdown():
+        with lock:
+            q, pegs = st["q"], dict(st["pegs"])
+        val = math.nan
+        if q is not None:
+            T = kin.fk(q, ("peg_tip",))[0]
+            z = T[:3, 2]
+            for p in pegs.values():
+                if p.get("state") not in ("in_rack", "grasped") or p.get("position_m") is None:
+                    continue
+                d = np.asarray(p["position_m"]) - T[:3, 3]
+                ax = float(np.dot(d, z))
+                if np.linalg.norm(d - ax * z) <= g.lateral_tolerance and abs(ax) <= g.axial_tolerance:
+                    val = object_counts(float(p.get("diameter_m") or 0.02), stroke)
+                    break
+        if last is None or not (val == last or (math.isnan(val) and math.isnan(last))):
+            o_pub.publish(Float64(val))
+            last = val
+        try:
+            rate.sleep()
+        except rospy.ROSInterruptException:
+            break

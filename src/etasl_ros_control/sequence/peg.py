@@ -1,0 +1,209 @@
+"""The peg-in-hole SMACH machine (thesis 6.8), built on :mod:`.states`.
+
+Per peg i::
+
+    SCAN_i -> OPEN_i -> PICKUP_LINEUP_i -> CLOSEIN_i -> CLOSE_i (verify object)
+      -> LIFT_i -> BIAS_i -> INSERTION_LINEUP_i -> INSERT_i
+           INSERT_i --capped--> RETRY_i -> RESCAN_i -> INSERTION_LINEUP_i   (once; twice -> aborted)
+      -> RELEASE_i -> RETRACT_i -> PLACED_i -> START_{i+1} ... -> WAIT_HOME (or GO_HOME) -> succeeded
+
+The task's monitors chain the motion groups themselves (see the table in
+``config/tasks/peg_in_hole.py``): the machine activates only where a gripper
+action sits between two motions (``+pickup_lineup_1``, ``-hold +lift_i``,
+``-hold +retract_i``) and otherwise waits for the monitor's e_event payload.
+Any abort goes through STOP (every motion group off, ``hold`` on, the
+control node's ``stop`` service if configured), which publishes the reason.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import threading
+from typing import Any, Callable
+
+import smach
+
+from .states import (ActivateCmd, Callback, EventListener, GripperCommand, ScanRequest, StopFlag, TriggerCall,
+                     WaitForEvent)
+
+STOP_CMD = "-pickup* -lift* -insert* -retract* -home +global.hold"
+
+
+@dataclasses.dataclass
+class PegSequenceConfig:
+    """Names and limits of the sequence (all ROS names absolute or relative to the node).
+
+    Attributes:
+        controller: eTaSL controller name (``/<controller>/activate_cmd``, ``e_event``).
+        n_pegs: pegs to insert.
+        scan_service: camera scan (std_srvs/Trigger), e.g. ``/scene_simulator/scan``.
+        n_scans: scans averaged per request.
+        camera_prefix, averaged_prefix: PoseStamped topics read / averaged ones written.
+        bias_service: NetF/T bias (std_srvs/Trigger); '' = none.
+        stop_service: control node brake (std_srvs/Trigger) on abort; '' = none.
+        stage_timeout_s: ROS time a motion stage may take [s].
+        gripper_timeout_s: ROS time a gripper command may take [s].
+        max_retries: insertion retries after a force cap.
+        gripper_speed, gripper_force: rSP, rFR.
+    """
+
+    controller: str = "etasl_controller_cmd"
+    n_pegs: int = 5
+    scan_service: str = "/scene_simulator/scan"
+    n_scans: int = 8
+    camera_prefix: str = "/camera/parts"
+    averaged_prefix: str = "/camera/averaged"
+    bias_service: str = ""
+    stop_service: str = ""
+    stage_timeout_s: float = 20.0
+    gripper_timeout_s: float = 5.0
+    max_retries: int = 1
+    gripper_speed: int = 255
+    gripper_force: int = 100
+
+
+class PegProgress:
+    """Per-peg bookkeeping of a run (times in ROS time [s]); published as JSON."""
+
+    def __init__(self, n: int, publish: Callable[[str], None] = lambda s: None):
+        self.pegs = [{"peg": i, "retries": 0, "t_start": None, "t_end": None, "state": "pending"}
+                     for i in range(1, n + 1)]
+        self.publish = publish
+        self.lock = threading.Lock()
+
+    def start(self, i: int, t: float) -> None:
+        with self.lock:
+            p = self.pegs[i - 1]
+            if p["t_start"] is None:
+                p["t_start"] = t
+                p["state"] = "running"
+
+    def done(self, i: int, t: float) -> None:
+        with self.lock:
+            p = self.pegs[i - 1]
+            p["t_end"], p["state"] = t, "placed"
+            p["time_s"] = t - (p["t_start"] if p["t_start"] is not None else t)
+        self.publish(json.dumps({"progress": p}))
+
+    def as_list(self) -> list[dict[str, Any]]:
+        with self.lock:
+            return [dict(p) for p in self.pegs]
+
+
+def build_peg_machine(cfg: PegSequenceConfig, listener: EventListener, stop: StopFlag,
+                      progress: PegProgress, now: Callable[[], float]) -> smach.StateMachine:
+    """The machine (outcomes succeeded/aborted/preempted; userdata ``reason``)."""
+    svc = f"/{cfg.controller}/activate_cmd"
+    parts = [f"peg_{i}" for i in range(1, 6)] + ["bar"]
+    T = cfg.stage_timeout_s
+    sm = smach.StateMachine(outcomes=["succeeded", "aborted", "preempted"], output_keys=["reason"])
+    sm.userdata.reason = ""
+
+    def scan():
+        return ScanRequest(cfg.scan_service, parts, cfg.n_scans, cfg.camera_prefix, cfg.averaged_prefix, stop=stop)
+
+    def grip(pos: int, obj: bool):
+        return GripperCommand(pos, expect_object=obj, speed=cfg.gripper_speed, force=cfg.gripper_force,
+                              timeout_s=cfg.gripper_timeout_s, stop=stop)
+
+    ab = {"aborted": "STOP", "preempted": "preempted"}
+    with sm:
+        for i in range(1, cfg.n_pegs + 1):
+            nxt = f"START_{i + 1}" if i < cfg.n_pegs else "WAIT_HOME"
+            chained_next = i < 5     # the task's retract_i monitor starts pickup_lineup_{i+1} (i < 5)
+
+            def mark_start(ud, i=i):
+                progress.start(i, now())
+                return "succeeded"
+            smach.StateMachine.add(f"START_{i}", Callback(mark_start, stop=stop),
+                                   transitions={"succeeded": f"SCAN_{i}", **ab})
+            smach.StateMachine.add(f"SCAN_{i}", scan(), transitions={"succeeded": f"OPEN_{i}", **ab})
+            smach.StateMachine.add(f"OPEN_{i}", grip(0, False),
+                                   transitions={"succeeded": f"PICKUP_LINEUP_{i}", **ab})
+            lineup_done = f"-global.pickup_lineup_{i} +global.pickup_closein_{i}"
+            if i == 1:
+                st = ActivateCmd(listener, svc, "+global.pickup_lineup_1", lineup_done, T, stop)
+            else:
+                st = WaitForEvent(listener, lineup_done, T, stop)
+            smach.StateMachine.add(f"PICKUP_LINEUP_{i}", st, transitions={"succeeded": f"CLOSEIN_{i}", **ab})
+            smach.StateMachine.add(f"CLOSEIN_{i}",
+                                   WaitForEvent(listener, f"-global.pickup_closein_{i} +global.hold", T, stop),
+                                   transitions={"succeeded": f"CLOSE_{i}", **ab})
+            smach.StateMachine.add(f"CLOSE_{i}", grip(255, True), transitions={"succeeded": f"LIFT_{i}", **ab})
+            smach.StateMachine.add(f"LIFT_{i}",
+                                   ActivateCmd(listener, svc, f"-global.hold +global.lift_{i}",
+                                               f"-global.lift_{i} +global.insertion_lineup_{i}", T, stop),
+                                   transitions={"succeeded": f"BIAS_{i}", **ab})
+            if cfg.bias_service:
+                smach.StateMachine.add(f"BIAS_{i}", TriggerCall(cfg.bias_service, optional=True, stop=stop),
+                                       transitions={"succeeded": f"INSERTION_LINEUP_{i}", **ab})
+            else:
+                smach.StateMachine.add(f"BIAS_{i}", Callback(lambda ud: "succeeded", stop=stop),
+                                       transitions={"succeeded": f"INSERTION_LINEUP_{i}", **ab})
+            smach.StateMachine.add(f"INSERTION_LINEUP_{i}",
+                                   WaitForEvent(listener, f"-global.insertion_lineup_{i} +global.insert_{i}", T, stop),
+                                   transitions={"succeeded": f"INSERT_{i}", **ab})
+            smach.StateMachine.add(f"INSERT_{i}",
+                                   WaitForEvent(listener, {f"-global.insert_{i} +global.hold": "succeeded",
+                                                           f"-global.insert_{i} +global.insertion_lineup_{i}": "capped"},
+                                                T, stop),
+                                   transitions={"succeeded": f"RELEASE_{i}", "capped": f"RETRY_{i}", **ab})
+
+            def retry(ud, i=i):
+                with progress.lock:
+                    p = progress.pegs[i - 1]
+                    p["retries"] += 1
+                    n = p["retries"]
+                if n > cfg.max_retries:
+                    ud.reason = f"force cap exceeded {n} times on peg {i}"
+                    return "aborted"
+                return "succeeded"
+            smach.StateMachine.add(f"RETRY_{i}", Callback(retry, stop=stop),
+                                   transitions={"succeeded": f"RESCAN_{i}", **ab})
+            smach.StateMachine.add(f"RESCAN_{i}", scan(), transitions={"succeeded": f"INSERTION_LINEUP_{i}", **ab})
+            smach.StateMachine.add(f"RELEASE_{i}", grip(0, False), transitions={"succeeded": f"RETRACT_{i}", **ab})
+            if chained_next:
+                after = f"-global.retract_{i} +global.pickup_lineup_{i + 1}"
+            else:
+                after = f"-global.retract_{i} +global.home"
+            smach.StateMachine.add(f"RETRACT_{i}", ActivateCmd(listener, svc, f"-global.hold +global.retract_{i}",
+                                                               after, T, stop),
+                                   transitions={"succeeded": f"PLACED_{i}", **ab})
+
+            def placed(ud, i=i, chained=chained_next, last=(i == cfg.n_pegs)):
+                progress.done(i, now())
+                return "home" if (last and chained) else "succeeded"
+            smach.StateMachine.add(f"PLACED_{i}", Callback(placed, extra_outcomes=["home"], stop=stop),
+                                   transitions={"succeeded": nxt, "home": "GO_HOME", **ab})
+        smach.StateMachine.add("GO_HOME", ActivateCmd(listener, svc,
+                                                      f"-global.pickup_lineup_{cfg.n_pegs + 1} +global.home",
+                                                      "-global.home +global.hold", T, stop),
+                               transitions={"succeeded": "succeeded", **ab})
+        smach.StateMachine.add("WAIT_HOME", WaitForEvent(listener, "-global.home +global.hold", T, stop),
+                               transitions={"succeeded": "succeeded", **ab})
+
+        def do_stop(ud):
+            _stop_robot(svc, cfg.stop_service)
+            return "aborted"
+        smach.StateMachine.add("STOP", Callback(do_stop), transitions={"aborted": "aborted",
+                                                                      "succeeded": "aborted",
+                                                                      "preempted": "preempted"})
+    return sm
+
+
+def _stop_robot(activate_service: str, stop_service: str) -> None:
+    """Every motion group off and hold on; then the control node's brake (best effort)."""
+    import rospy
+    from std_srvs.srv import Trigger
+    from ..srv import Command
+    try:
+        rospy.wait_for_service(activate_service, timeout=1.0)
+        rospy.ServiceProxy(activate_service, Command)(STOP_CMD)
+    except (rospy.ROSException, rospy.ServiceException):
+        pass
+    if stop_service:
+        try:
+            rospy.wait_for_service(stop_service, timeout=1.0)
+            rospy.ServiceProxy(stop_service, Trigger)()
+        except (rospy.ROSException, rospy.ServiceException):
+            pass

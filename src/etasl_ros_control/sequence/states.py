@@ -1,0 +1,444 @@
+"""Thin rospy SMACH states over standalone-smach (what smach_ros would have given).
+
+Every state has the outcomes ``succeeded``, ``aborted``, ``preempted`` (plus
+any extra event outcomes), writes ``reason`` into userdata when it aborts,
+checks preemption and the shared stop flag in every wait, and never raises.
+Waits use ROS time (``rospy.get_time()``, i.e. ``/clock`` under
+``use_sim_time``); a ROS time that stops advancing is caught by a wall-time
+guard of ``wall_guard`` x the timeout.
+
+e_event handling: one :class:`EventListener` subscribes to
+``/<controller>/e_event`` for the whole machine and keeps every message with
+a sequence number. :class:`ActivateCmd` takes the listener's cursor *before*
+it calls ``activate_cmd``, so an event fired in the very cycle of the
+activation is seen (the original's fresh ``wait_for_message`` missed it);
+:class:`WaitForEvent` consumes events after the cursor.
+"""
+from __future__ import annotations
+
+import collections
+import threading
+import time as _wall
+from typing import Callable, Iterable, Mapping, Optional, Sequence
+
+import numpy as np
+import smach
+
+OUTCOMES = ("succeeded", "aborted", "preempted")
+ERROR_PREFIX = "error:"
+
+
+def _now() -> float:
+    import rospy
+    return rospy.get_time()
+
+
+class StopFlag:
+    """A stop request shared by every state (set by the node's ``~stop`` service)."""
+
+    def __init__(self) -> None:
+        self._ev = threading.Event()
+        self.reason = ""
+
+    def set(self, reason: str = "stop requested") -> None:
+        self.reason = reason
+        self._ev.set()
+
+    def clear(self) -> None:
+        self._ev.clear()
+        self.reason = ""
+
+    def is_set(self) -> bool:
+        return self._ev.is_set()
+
+
+class EventListener:
+    """Every e_event message, numbered; subscribed once, before any activation.
+
+    Args:
+        topic: ``/<controller>/e_event`` (std_msgs/String).
+        maxlen: events kept.
+    """
+
+    def __init__(self, topic: str, maxlen: int = 1000):
+        import rospy
+        from std_msgs.msg import String
+        self._cond = threading.Condition()
+        self._events: collections.deque = collections.deque(maxlen=maxlen)   # (seq, ros time, payload)
+        self._seq = 0
+        self.cursor = 0
+        self.error = ""
+        self.topic = topic
+        self._sub = rospy.Subscriber(topic, String, self._cb, queue_size=100)
+
+    def _cb(self, msg) -> None:
+        with self._cond:
+            self._seq += 1
+            self._events.append((self._seq, _now(), msg.data))
+            if msg.data.startswith(ERROR_PREFIX) and not self.error:
+                self.error = msg.data      # sticky: a controller fault is never skipped by mark()
+            self._cond.notify_all()
+
+    def clear_error(self) -> None:
+        """Forget a controller fault (after an explicit restart)."""
+        with self._cond:
+            self.error = ""
+
+    def mark(self) -> int:
+        """Set the cursor to the newest event; later waits see only what comes after.
+
+        Controller faults (``error: ...``) stay pending in ``error`` and abort every later wait.
+        """
+        with self._cond:
+            self.cursor = self._seq
+            return self.cursor
+
+    def history(self) -> list[tuple[int, float, str]]:
+        with self._cond:
+            return list(self._events)
+
+    def wait(self, payloads: Mapping[str, str], timeout_s: float, stop: Optional[StopFlag] = None,
+             preempted: Callable[[], bool] = lambda: False, wall_guard: float = 3.0) -> tuple[str, str]:
+        """Wait for one of ``payloads`` (payload -> outcome) after the cursor.
+
+        Returns:
+            (outcome, reason): the mapped outcome; ``aborted`` on timeout, stop or an
+            ``error: ...`` event (reason says which); ``preempted``.
+        """
+        t_end = _now() + timeout_s
+        w_end = _wall.monotonic() + wall_guard * timeout_s + 1.0
+        with self._cond:
+            while True:
+                if self.error:
+                    return "aborted", f"controller {self.error}"
+                for seq, _, p in self._events:
+                    if seq <= self.cursor:
+                        continue
+                    self.cursor = seq
+                    if p in payloads:
+                        return payloads[p], ""
+                    if p.startswith(ERROR_PREFIX):
+                        return "aborted", f"controller {p}"
+                if stop is not None and stop.is_set():
+                    return "aborted", stop.reason or "stop requested"
+                if preempted():
+                    return "preempted", "preempted"
+                if _now() >= t_end or _wall.monotonic() >= w_end:
+                    return "aborted", f"e_event timeout after {timeout_s:.1f} s waiting for " + \
+                        " or ".join(repr(p) for p in payloads)
+                self._cond.wait(0.01)
+
+
+class _Base(smach.State):
+    """Common outcomes/userdata; ``ud.reason`` set on abort."""
+
+    def __init__(self, extra_outcomes: Sequence[str] = (), stop: Optional[StopFlag] = None):
+        super().__init__(outcomes=list(OUTCOMES) + list(extra_outcomes), input_keys=[], output_keys=["reason"])
+        self.stop = stop
+
+    def _abort(self, ud, reason: str) -> str:
+        ud.reason = reason
+        return "aborted"
+
+    def _interrupted(self, ud) -> Optional[str]:
+        if self.stop is not None and self.stop.is_set():
+            return self._abort(ud, self.stop.reason or "stop requested")
+        if self.preempt_requested():
+            self.service_preempt()
+            return "preempted"
+        return None
+
+
+class WaitForEvent(_Base):
+    """Wait for an e_event payload (payload -> outcome), timeout in ROS time [s]."""
+
+    def __init__(self, listener: EventListener, events: Mapping[str, str] | str, timeout_s: float = 30.0,
+                 stop: Optional[StopFlag] = None):
+        events = {events: "succeeded"} if isinstance(events, str) else dict(events)
+        super().__init__([o for o in set(events.values()) if o not in OUTCOMES], stop)
+        self.listener, self.events, self.timeout_s = listener, events, float(timeout_s)
+
+    def execute(self, ud) -> str:
+        out, reason = self.listener.wait(self.events, self.timeout_s, self.stop, self.preempt_requested)
+        if out == "preempted":
+            self.service_preempt()
+        if out == "aborted":
+            return self._abort(ud, reason)
+        return out
+
+
+class ActivateCmd(WaitForEvent):
+    """Call ``/<controller>/activate_cmd`` and (optionally) wait for an event it leads to.
+
+    The listener's cursor is taken before the call, so a same-cycle event is not missed.
+
+    Args:
+        service: activate_cmd service name (etasl_ros_control/Command).
+        command: e.g. ``"-global.hold +global.lift_1"``.
+        events: payload(s) to wait for after the call (empty: return at once).
+    """
+
+    def __init__(self, listener: EventListener, service: str, command: str,
+                 events: Mapping[str, str] | str | None = None, timeout_s: float = 30.0,
+                 stop: Optional[StopFlag] = None, call_timeout_s: float = 5.0):
+        super().__init__(listener, events or {}, timeout_s, stop)
+        self.service, self.command, self.call_timeout_s = service, command, float(call_timeout_s)
+        self._proxy = None
+
+    def execute(self, ud) -> str:
+        import rospy
+        from ..srv import Command
+        intr = self._interrupted(ud)
+        if intr:
+            return intr
+        if self.listener.error:
+            return self._abort(ud, f"controller {self.listener.error}")
+        try:
+            if self._proxy is None:
+                rospy.wait_for_service(self.service, timeout=self.call_timeout_s)
+                self._proxy = rospy.ServiceProxy(self.service, Command)
+            self.listener.mark()
+            resp = self._proxy(self.command)
+        except (rospy.ROSException, rospy.ServiceException) as e:
+            self._proxy = None
+            return self._abort(ud, f"activate_cmd '{self.command}' failed: {e}")
+        if not resp.ok:
+            return self._abort(ud, f"activate_cmd '{self.command}' refused by the controller")
+        if not self.events:
+            return "succeeded"
+        return super().execute(ud)
+
+
+class GripperCommand(_Base):
+    """Command the Robotiq 2F and check the result on Robotiq2FGripperRobotInput.
+
+    Activates the gripper first when it is not (gSTA != 3). Success: gPR echoes the
+    request and the fingers stopped (gOBJ != 0); with ``expect_object`` the fingers
+    must have stopped on an object while closing (gOBJ == 2). Any gFLT != 0 aborts.
+
+    Args:
+        position: rPR 0 (open) .. 255 (closed).
+        speed, force: rSP, rFR (0..255).
+        timeout_s: ROS time for the whole command [s].
+    """
+
+    def __init__(self, position: int, expect_object: bool = False, speed: int = 255, force: int = 100,
+                 timeout_s: float = 5.0, stop: Optional[StopFlag] = None,
+                 output_topic: str = "Robotiq2FGripperRobotOutput", input_topic: str = "Robotiq2FGripperRobotInput"):
+        super().__init__((), stop)
+        import rospy
+        from ..msg import Robotiq2FGripper_robot_input, Robotiq2FGripper_robot_output
+        self._Out = Robotiq2FGripper_robot_output
+        self.position, self.expect_object = int(position), bool(expect_object)
+        self.speed, self.force, self.timeout_s = int(speed), int(force), float(timeout_s)
+        self._cond = threading.Condition()
+        self._status = None
+        self._stamp = 0
+        self._pub = rospy.Publisher(output_topic, Robotiq2FGripper_robot_output, queue_size=2, latch=True)
+        self._sub = rospy.Subscriber(input_topic, Robotiq2FGripper_robot_input, self._cb, queue_size=5)
+
+    def _cb(self, msg) -> None:
+        with self._cond:
+            self._status = msg
+            self._stamp += 1
+            self._cond.notify_all()
+
+    def _wait(self, ud, pred: Callable, what: str, t_end: float, w_end: float) -> Optional[str]:
+        with self._cond:
+            while True:
+                st = self._status
+                # 0x05 "action delayed, activation first" is informational while activating
+                if st is not None and st.gFLT != 0 and not (st.gFLT == 0x05 and what == "activating"):
+                    return self._abort(ud, f"gripper fault 0x{st.gFLT:02X} while {what}")
+                if st is not None and pred(st):
+                    return None
+                intr = self._interrupted(ud)
+                if intr:
+                    return intr
+                if _now() >= t_end or _wall.monotonic() >= w_end:
+                    return self._abort(ud, f"gripper timeout while {what}" +
+                                       ("" if st is not None else " (no status)"))
+                self._cond.wait(0.01)
+
+    def execute(self, ud) -> str:
+        t_end = _now() + self.timeout_s
+        w_end = _wall.monotonic() + 3 * self.timeout_s + 1.0
+        with self._cond:
+            st = self._status
+        if st is None or st.gACT != 1 or st.gSTA != 3:
+            # reset, then activate without a motion request (rGTO 0), as the Robotiq manual does
+            self._pub.publish(self._Out(rACT=0, rGTO=0, rATR=0, rPR=0, rSP=0, rFR=0))
+            _wall.sleep(0.05)
+            self._pub.publish(self._Out(rACT=1, rGTO=0, rATR=0, rPR=0, rSP=self.speed, rFR=self.force))
+            r = self._wait(ud, lambda s: s.gACT == 1 and s.gSTA == 3, "activating", t_end, w_end)
+            if r:
+                return r
+        with self._cond:
+            seen = self._stamp
+        self._pub.publish(self._Out(rACT=1, rGTO=1, rATR=0, rPR=self.position, rSP=self.speed, rFR=self.force))
+        # a fresh status after the command, with the request echoed and the fingers stopped
+        r = self._wait(ud, lambda s: self._stamp > seen and s.gPR == self.position and s.gOBJ != 0,
+                       "closing" if self.position >= 128 else "opening", t_end, w_end)
+        if r:
+            return r
+        with self._cond:
+            st = self._status
+        if self.expect_object and st.gOBJ != 2:
+            return self._abort(ud, f"gripper closed without an object (gOBJ {st.gOBJ}, gPO {st.gPO})")
+        return "succeeded"
+
+
+class ScanRequest(_Base):
+    """Request camera scans and publish the averaged part poses.
+
+    Calls the scene's (or camera pipeline's) scan service ``n_scans`` times,
+    collects the PoseStamped each scan publishes on ``<camera_prefix>/<part>``
+    and publishes their average on ``<out_prefix>/<part>`` (same frame), which
+    the pose republisher reads. Parts missing from a scan abort with the reason.
+    """
+
+    def __init__(self, service: str, parts: Iterable[str], n_scans: int = 8,
+                 camera_prefix: str = "/camera/parts", out_prefix: str = "/camera/averaged",
+                 timeout_s: float = 5.0, stop: Optional[StopFlag] = None):
+        super().__init__((), stop)
+        import rospy
+        from geometry_msgs.msg import PoseStamped
+        self.service, self.parts, self.n_scans = service, list(parts), max(1, int(n_scans))
+        self.timeout_s = float(timeout_s)
+        self._lock = threading.Condition()
+        self._got: dict[str, list] = {p: [] for p in self.parts}
+        self._collect = False
+        self._subs = [rospy.Subscriber(f"{camera_prefix}/{p}", PoseStamped, self._cb, callback_args=p, queue_size=20)
+                      for p in self.parts]
+        self._pubs = {p: rospy.Publisher(f"{out_prefix}/{p}", PoseStamped, queue_size=2, latch=True)
+                      for p in self.parts}
+        self._proxy = None
+
+    def _cb(self, msg, part: str) -> None:
+        with self._lock:
+            if self._collect:
+                self._got[part].append(msg)
+                self._lock.notify_all()
+
+    def execute(self, ud) -> str:
+        import rospy
+        from std_srvs.srv import Trigger
+        intr = self._interrupted(ud)
+        if intr:
+            return intr
+        with self._lock:
+            for p in self.parts:
+                self._got[p] = []
+            self._collect = True
+        try:
+            if self._proxy is None:
+                rospy.wait_for_service(self.service, timeout=self.timeout_s)
+                self._proxy = rospy.ServiceProxy(self.service, Trigger)
+            for _ in range(self.n_scans):
+                r = self._proxy()
+                if not r.success:
+                    return self._abort(ud, f"scan refused: {r.message}")
+        except (rospy.ROSException, rospy.ServiceException) as e:
+            self._proxy = None
+            return self._abort(ud, f"scan service {self.service} failed: {e}")
+        t_end = _now() + self.timeout_s
+        w_end = _wall.monotonic() + 3 * self.timeout_s + 1.0
+        with self._lock:
+            while not all(len(v) >= self.n_scans for v in self._got.values()):
+                intr = self._interrupted(ud)
+                if intr:
+                    self._collect = False
+                    return intr
+                if _now() >= t_end or _wall.monotonic() >= w_end:
+                    self._collect = False
+                    missing = [p for p, v in self._got.items() if len(v) < self.n_scans]
+                    return self._abort(ud, f"scan: no pose for {', '.join(missing)}")
+                self._lock.wait(0.01)
+            self._collect = False
+            got = {p: list(v) for p, v in self._got.items()}
+        for p, msgs in got.items():
+            self._pubs[p].publish(average_pose_msgs(msgs))
+        return "succeeded"
+
+
+def average_pose_msgs(msgs: Sequence) -> object:
+    """Average PoseStamped messages of one frame: mean position, quaternion by eigenvector."""
+    from geometry_msgs.msg import PoseStamped
+    P = np.array([[m.pose.position.x, m.pose.position.y, m.pose.position.z] for m in msgs])
+    Q = np.array([[m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w]
+                  for m in msgs])
+    w, v = np.linalg.eigh(Q.T @ Q)
+    q = v[:, int(np.argmax(w))]
+    if np.dot(q, Q[0]) < 0:
+        q = -q
+    out = PoseStamped()
+    out.header = msgs[-1].header
+    out.pose.position.x, out.pose.position.y, out.pose.position.z = (float(x) for x in P.mean(axis=0))
+    (out.pose.orientation.x, out.pose.orientation.y, out.pose.orientation.z,
+     out.pose.orientation.w) = (float(x) for x in q)
+    return out
+
+
+class ControllerSwitch(_Base):
+    """``/controller_manager/switch_controller`` (STRICT by default)."""
+
+    def __init__(self, start: Sequence[str] = (), stop_controllers: Sequence[str] = (), strictness: int = 2,
+                 service: str = "/controller_manager/switch_controller", timeout_s: float = 5.0,
+                 stop: Optional[StopFlag] = None):
+        super().__init__((), stop)
+        self.start, self.stop_controllers = list(start), list(stop_controllers)
+        self.strictness, self.service, self.timeout_s = int(strictness), service, float(timeout_s)
+
+    def execute(self, ud) -> str:
+        import rospy
+        from ..srv import SwitchController
+        intr = self._interrupted(ud)
+        if intr:
+            return intr
+        try:
+            rospy.wait_for_service(self.service, timeout=self.timeout_s)
+            r = rospy.ServiceProxy(self.service, SwitchController)(
+                self.start, self.stop_controllers, self.strictness, False, self.timeout_s)
+        except (rospy.ROSException, rospy.ServiceException) as e:
+            return self._abort(ud, f"switch_controller failed: {e}")
+        if not r.ok:
+            return self._abort(ud, f"switch_controller start={self.start} stop={self.stop_controllers} refused")
+        return "succeeded"
+
+
+class TriggerCall(_Base):
+    """Call a std_srvs/Trigger service (e.g. the NetF/T bias); ``optional`` skips a missing one."""
+
+    def __init__(self, service: str, optional: bool = True, timeout_s: float = 2.0,
+                 stop: Optional[StopFlag] = None):
+        super().__init__((), stop)
+        self.service, self.optional, self.timeout_s = service, bool(optional), float(timeout_s)
+
+    def execute(self, ud) -> str:
+        import rospy
+        from std_srvs.srv import Trigger
+        intr = self._interrupted(ud)
+        if intr:
+            return intr
+        try:
+            rospy.wait_for_service(self.service, timeout=self.timeout_s)
+            r = rospy.ServiceProxy(self.service, Trigger)()
+        except (rospy.ROSException, rospy.ServiceException) as e:
+            return "succeeded" if self.optional else self._abort(ud, f"{self.service} failed: {e}")
+        if not r.success and not self.optional:
+            return self._abort(ud, f"{self.service}: {r.message}")
+        return "succeeded"
+
+
+class Callback(_Base):
+    """Run ``fn(ud) -> outcome`` (bookkeeping states: retry counters, results)."""
+
+    def __init__(self, fn: Callable, extra_outcomes: Sequence[str] = (), stop: Optional[StopFlag] = None):
+        super().__init__(extra_outcomes, stop)
+        self.fn = fn
+
+    def execute(self, ud) -> str:
+        try:
+            return self.fn(ud)
+        except Exception as e:  # never raise out of the machine
+            return self._abort(ud, f"{type(e).__name__}: {e}")

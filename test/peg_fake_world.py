@@ -1,0 +1,144 @@
+"""Fake controller, gripper and camera for test_peg_sequence (a child rospy node).
+
+Usage: peg_fake_world.py '<json options>'. Prints READY, then one JSON line with
+the sequence's result and every activate_cmd it received, and exits.
+
+Options: capped {peg: n} force-cap events per peg; silent (group whose
+monitor never fires); gripper_fault (gFLT 0x07 on close); no_object (gOBJ 3
+on close); stop_at (group: on its activation the fake calls /peg_sequence/stop);
+error_at (group: the controller publishes "error: ..." on e_event instead);
+error_on_release (the error comes while the machine waits for the gripper to open);
+same_cycle (publish a group's event before the activate_cmd reply).
+"""
+import json
+import sys
+import threading
+import time
+
+import rospy
+from geometry_msgs.msg import PoseStamped
+from std_msgs.msg import String
+from std_srvs.srv import Trigger, TriggerResponse
+
+from etasl_ros_control.msg import Robotiq2FGripper_robot_input, Robotiq2FGripper_robot_output
+from etasl_ros_control.srv import Command, CommandResponse
+
+opt = json.loads(sys.argv[1])
+rospy.init_node("fake_world", disable_signals=True)
+C = "/etasl_controller_cmd"
+ev_pub = rospy.Publisher(C + "/e_event", String, queue_size=100)
+commands, lock = [], threading.Lock()
+capped = {int(k): v for k, v in opt.get("capped", {}).items()}
+
+
+def done_payload(g):
+    name, _, idx = g.rpartition("_")
+    if g == "home":
+        return "-global.home +global.hold"
+    if g == "hold" or not idx.isdigit():
+        return None
+    i = int(idx)
+    return {"pickup_lineup": f"-global.pickup_lineup_{i} +global.pickup_closein_{i}",
+            "pickup_closein": f"-global.pickup_closein_{i} +global.hold",
+            "lift": f"-global.lift_{i} +global.insertion_lineup_{i}",
+            "insertion_lineup": f"-global.insertion_lineup_{i} +global.insert_{i}",
+            "insert": (f"-global.insert_{i} +global.insertion_lineup_{i}" if capped.get(i, 0) > 0
+                       else f"-global.insert_{i} +global.hold"),
+            "retract": f"-global.retract_{i} +global.pickup_lineup_{i + 1}" if i < 5 else "-global.retract_5 +global.home",
+            }.get(name)
+
+
+def started(g):
+    """Group g was activated: its monitor fires later (or never)."""
+    if g == opt.get("stop_at"):
+        threading.Thread(target=lambda: rospy.ServiceProxy("/peg_sequence/stop", Trigger)(), daemon=True).start()
+        return
+    if g == opt.get("silent"):
+        return
+    if g == opt.get("error_at"):      # the controller aborts (e.g. a silent NetF/T: input stale)
+        threading.Timer(0.02, lambda: ev_pub.publish(String("error: input 'netft_data' is stale (0.50 s)"))).start()
+        return
+    p = done_payload(g)
+    if p is None:
+        return
+    if g.startswith("insert_") and capped.get(int(g[7:]), 0) > 0:
+        capped[int(g[7:])] -= 1
+
+    def fire():
+        ev_pub.publish(String(p))
+        for tok in p.split():
+            if tok.startswith("+"):
+                started(tok[8:])
+    if opt.get("same_cycle"):
+        fire()
+    else:
+        threading.Timer(0.02, fire).start()
+
+
+def on_cmd(req):
+    with lock:
+        commands.append(req.command)
+    for tok in req.command.split():
+        if tok.startswith("+"):
+            started(tok[1:].replace("global.", ""))
+    return CommandResponse(ok=True)
+
+
+rospy.Service(C + "/activate_cmd", Command, on_cmd)
+
+# gripper ----------------------------------------------------------------------
+g_pub = rospy.Publisher("/Robotiq2FGripperRobotInput", Robotiq2FGripper_robot_input, queue_size=10)
+g_state = {"act": 0, "pr": 0}
+
+
+def on_grip(m):
+    if opt.get("error_on_release") and g_state["pr"] >= 128 and m.rPR < 128:
+        ev_pub.publish(String("error: input 'netft_data' is stale (1.00 s)"))   # while the machine waits on the gripper
+    g_state.update(act=m.rACT, pr=m.rPR)
+
+
+rospy.Subscriber("/Robotiq2FGripperRobotOutput", Robotiq2FGripper_robot_output, on_grip)
+
+
+def gripper_loop():
+    while not rospy.is_shutdown():
+        closing = g_state["pr"] >= 128
+        flt = 0x07 if (closing and opt.get("gripper_fault")) else 0
+        obj = (3 if opt.get("no_object") else 2) if closing else 3
+        g_pub.publish(Robotiq2FGripper_robot_input(gACT=g_state["act"], gGTO=1, gSTA=3 if g_state["act"] else 0,
+                                                   gOBJ=obj, gFLT=flt, gPR=g_state["pr"], gPO=g_state["pr"], gCU=0))
+        time.sleep(0.02)
+
+
+threading.Thread(target=gripper_loop, daemon=True).start()
+
+# camera -------------------------------------------------------------------------
+parts = [f"peg_{i}" for i in range(1, 6)] + ["bar"]
+cam = {p: rospy.Publisher(f"/camera/parts/{p}", PoseStamped, queue_size=20) for p in parts}
+
+
+def on_scan(_):
+    for k, p in enumerate(parts):
+        m = PoseStamped()
+        m.header.stamp, m.header.frame_id = rospy.Time.now(), "camera_frame"
+        m.pose.position.x, m.pose.orientation.w = 0.1 * k, 1.0
+        cam[p].publish(m)
+    return TriggerResponse(success=True, message="")
+
+
+rospy.Service("/scene_simulator/scan", Trigger, on_scan)
+
+done = threading.Event()
+result = {}
+
+
+def on_result(m):
+    result.update(json.loads(m.data))
+    done.set()
+
+
+rospy.Subscriber("/peg_sequence/result", String, on_result)
+print("READY", flush=True)
+done.wait(45.0)
+with lock:
+    print(json.dumps({"result": result, "commands": commands}), flush=True)

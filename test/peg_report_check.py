@@ -1,0 +1,34 @@
+#!/usr/bin/env python3
+"""rostest node for test/peg_sim.test: waits for the run report and asserts the 5 insertions."""
+import glob
+import json
+import os
+import sys
+import time
+import unittest
+
+import rospy
+import rostest
+from std_msgs.msg import String
+
+
+class PegSimTest(unittest.TestCase):
+    def test_five_insertions(self):
+        rospy.init_node("peg_report_check")
+        report_dir = rospy.get_param("~report_dir")
+        msg = rospy.wait_for_message("/peg_sequence/result", String, timeout=rospy.get_param("~timeout", 240.0))
+        res = json.loads(msg.data)
+        self.assertEqual(res["outcome"], "succeeded", res)
+        deadline = time.monotonic() + 30.0
+        paths = []
+        while not paths and time.monotonic() < deadline:
+            paths = glob.glob(os.path.join(report_dir, "*", "report.json"))
+            time.sleep(0.2)
+        self.assertTrue(paths, f"no report in {report_dir}")
+        rep = json.load(open(sorted(paths)[-1]))
+        self.assertEqual([p["inserted"] for p in rep["pegs"]], [True] * 5)
+        self.assertEqual(rep["limit_violations"], 0)
+
+
+if __name__ == "__main__":
+    rostest.rosrun("etasl_ros_control", "peg_sim", PegSimTest, sys.argv)

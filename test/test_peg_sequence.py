@@ -1,0 +1,97 @@
+"""The peg SMACH machine against a fake controller/gripper/camera on a real roscore.
+
+Neither this process nor the machine's node calls rospy.init_node in pytest:
+both run as children (the node is scripts/peg_sequence, the fakes test/peg_fake_world.py).
+"""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+PY = sys.executable
+FAKE = REPO / "test" / "peg_fake_world.py"
+SEQ = REPO / "scripts" / "peg_sequence"
+STOP_CMD = "-pickup* -lift* -insert* -retract* -home +global.hold"
+
+
+def run_case(env: dict, opts: dict, *params: str, timeout_s: float = 50.0) -> dict:
+    fake = subprocess.Popen([PY, str(FAKE), json.dumps(opts)], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.DEVNULL, text=True, start_new_session=True)
+    seq = None
+    try:
+        assert fake.stdout.readline().strip() == "READY"
+        seq = subprocess.Popen([PY, str(SEQ), "_n_pegs:=2", "_n_scans:=2", "_start_delay:=0.0",
+                                "_exit_on_done:=true", *params], env=env, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL, start_new_session=True)
+        out, _ = fake.communicate(timeout=timeout_s)
+        return json.loads(out.strip().splitlines()[-1])
+    finally:
+        for p in (seq, fake):
+            if p is not None and p.poll() is None:
+                os.killpg(p.pid, signal.SIGINT)
+                try:
+                    p.wait(10)
+                except subprocess.TimeoutExpired:
+                    os.killpg(p.pid, signal.SIGKILL)
+                    p.wait(5)
+
+
+def test_two_pegs_succeed_and_the_machine_only_activates_around_gripper_actions(roscore):
+    r = run_case(roscore.env, {"same_cycle": True})
+    assert r["result"]["outcome"] == "succeeded", r
+    assert r["commands"] == ["+global.pickup_lineup_1", "-global.hold +global.lift_1", "-global.hold +global.retract_1",
+                             "-global.hold +global.lift_2", "-global.hold +global.retract_2",
+                             "-global.pickup_lineup_3 +global.home"]
+    assert [p["state"] for p in r["result"]["pegs"]] == ["placed", "placed"]
+
+
+def test_force_cap_once_retries_twice_aborts(roscore):
+    r = run_case(roscore.env, {"capped": {"1": 1}})
+    assert r["result"]["outcome"] == "succeeded", r
+    assert r["result"]["pegs"][0]["retries"] == 1
+    r = run_case(roscore.env, {"capped": {"2": 5}})
+    assert r["result"]["outcome"] == "aborted"
+    assert r["result"]["reason"] == "force cap exceeded 2 times on peg 2"
+    assert r["commands"][-1] == STOP_CMD
+
+
+def test_gripper_fault_and_missing_object_abort(roscore):
+    r = run_case(roscore.env, {"gripper_fault": True})
+    assert r["result"]["outcome"] == "aborted" and "gripper fault 0x07" in r["result"]["reason"]
+    assert r["commands"][-1] == STOP_CMD
+    r = run_case(roscore.env, {"no_object": True})
+    assert r["result"]["outcome"] == "aborted" and "without an object" in r["result"]["reason"]
+
+
+def test_event_timeout_aborts(roscore):
+    r = run_case(roscore.env, {"silent": "insertion_lineup_1"}, "_stage_timeout:=1.0")
+    assert r["result"]["outcome"] == "aborted"
+    assert "e_event timeout" in r["result"]["reason"] and "insertion_lineup_1" in r["result"]["reason"]
+    assert r["commands"][-1] == STOP_CMD
+
+
+def test_stop_request_mid_insertion_aborts(roscore):
+    r = run_case(roscore.env, {"stop_at": "insert_1"})
+    assert r["result"]["outcome"] == "aborted" and r["result"]["reason"] == "stop requested"
+    assert r["commands"][-1] == STOP_CMD
+
+
+def test_controller_error_event_aborts(roscore):
+    # e.g. the NetF/T went silent: the controller reports its stale input on e_event
+    r = run_case(roscore.env, {"error_at": "insert_1"})
+    assert r["result"]["outcome"] == "aborted"
+    assert r["result"]["reason"].startswith("controller error: input 'netft_data' is stale")
+    assert r["commands"][-1] == STOP_CMD
+
+
+def test_controller_error_during_a_gripper_action_is_not_missed(roscore):
+    r = run_case(roscore.env, {"error_on_release": True}, "_stage_timeout:=10.0")
+    assert r["result"]["outcome"] == "aborted"
+    assert r["result"]["reason"].startswith("controller error:"), r["result"]["reason"]
