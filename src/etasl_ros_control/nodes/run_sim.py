@@ -1,0 +1,85 @@
+"""``make sim``: the full simulated peg-in-hole job, headless, with its result printed.
+
+Runs ``roslaunch etasl_ros_control smach_peg.launch sim:=true`` on its own ROS
+master (a free port, so it never disturbs a running system) with
+``exit_on_done:=true latest:=sim-latest``, then prints the summary of
+``results/sim-latest/report.json``. Extra ``name:=value`` arguments go to the
+launch (e.g. ``make sim SIM_ARGS="peg_set:=d9 seed:=3"``).
+
+Exit code 0 when all pegs were inserted, 1 otherwise, 2 when the launch failed.
+"""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+# the real checkout (the workspace reaches this file through links)
+PKG = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.realpath(__file__)))))
+REPORT = os.path.join(PKG, "results", "sim-latest", "report.json")
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = list(sys.argv[1:] if argv is None else argv)
+    timeout_s = 300.0
+    for a in list(args):
+        if a.startswith("--timeout="):
+            timeout_s = float(a.split("=", 1)[1])
+            args.remove(a)
+    port = _free_port()
+    env = dict(os.environ, ROS_MASTER_URI=f"http://127.0.0.1:{port}", ROS_IP="127.0.0.1")
+    env.pop("ROS_HOSTNAME", None)
+    if os.path.exists(REPORT):
+        os.remove(REPORT)
+    defaults = {"sim": "true", "exit_on_done": "true", "latest": "sim-latest", "rt_priority": "30",
+                "report_dir": os.path.join(PKG, "results")}
+    given = {a.split(":=", 1)[0] for a in args if ":=" in a}
+    launch_args = [f"{k}:={v}" for k, v in defaults.items() if k not in given] + args
+    cmd = ["roslaunch", "-p", str(port), "etasl_ros_control", "smach_peg.launch"] + launch_args
+    print("[make sim] " + " ".join(cmd), flush=True)
+    proc = subprocess.Popen(cmd, env=env, start_new_session=True)
+    t0 = time.monotonic()
+    try:
+        while proc.poll() is None:
+            if time.monotonic() - t0 > timeout_s:
+                print(f"[make sim] timeout after {timeout_s:.0f} s: stopping the launch", flush=True)
+                break
+            time.sleep(0.5)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGINT)
+            try:
+                proc.wait(20)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+    if not os.path.exists(REPORT):
+        print("[make sim] no report written: the run did not finish (see the log above)")
+        return 2
+    with open(REPORT) as fh:
+        rep = json.load(fh)
+    pegs = rep.get("pegs", [])
+    ok = sum(1 for p in pegs if p.get("inserted") is True)
+    print("\n=== peg-in-hole (simulated) ===")
+    for i, p in enumerate(pegs, 1):
+        print(f"  peg {i}: inserted={p.get('inserted')} time {p.get('time_s', float('nan')):.1f} s, "
+              f"lateral {p.get('lateral_error_mm', float('nan')):.4f} mm, depth {p.get('depth_error_mm', float('nan')):.4f} mm, "
+              f"max force {p.get('max_force_n', float('nan')):.1f} N, retries {p.get('retries')}")
+    mk, lb = rep.get("makespan_s"), rep.get("lower_bound_s")
+    print(f"  inserted {ok}/{len(pegs)}; makespan {mk:.1f} s (lower bound {lb:.1f} s, ratio {mk / lb:.2f}); "
+          f"limit violations {rep.get('limit_violations')}, saturation events {rep.get('saturation_events')}, "
+          f"late RSI replies {rep.get('late_rsi_replies')}")
+    print(f"  report: {REPORT}")
+    return 0 if pegs and ok == len(pegs) else 1
