@@ -1,0 +1,141 @@
+<?xml version="1.0"?>
+<!-- A CAD assembly, from its mate file to a running task (docs/cad_import.md):
+       roslaunch etasl_ros_control cad_assembly.launch mates:=$(rospack find etasl_ros_control)/config/cad/pegbar_calc.txt
+     At launch time cad_to_task writes the task file (task_file, overwritten) and its DOF report and
+     assumptions go to the parameter /cad_assembly/report. sim:=true runs the simulated peg cell
+     (robot behind the RSI simulator, gripper, F/T sensor, scene + camera) with the generated task
+     in robot mode and its SMACH sequence (node cad_sequence, result on /cad_sequence/result).
+     The simulated peg cell knows only the peg bar's parts: any other assembly (scene:=free, the
+     default when the mate file is not the peg bar) runs free-floating (node cad_preview): its
+     parts are drawn as markers on /cad_preview/markers (rviz:=true, add a MarkerArray display)
+     and the kinematic check of every mate is published on /cad_preview/result. -->
+<launch>
+  <arg name="mates" doc="mate file: ASM.mates.yaml, ASM_calc.txt or ASM_read.txt"/>
+  <arg name="task_file" default="/tmp/cad_assembly_task.py" doc="generated task file (overwritten)"/>
+  <arg name="sim" default="true" doc="simulate robot, gripper, sensor and camera"/>
+  <arg name="scene" default="$(eval 'peg_cell' if 'pegbar' in arg('mates') else 'free')"
+       doc="peg_cell: the simulated peg cell with the robot (the peg bar); free: free-floating parts drawn in rviz, kinematic check"/>
+  <arg name="seed_free" default="1" doc="scene:=free: seed of the parts' start poses"/>
+  <arg name="hardware" default="kuka_rsi" doc="kuka_rsi (RSI simulator behind the driver) or integrator"/>
+  <arg name="free_running" default="false" doc="hardware:=integrator only: free-running with /use_sim_time"/>
+  <arg name="netft_max_age" default="$(eval 10.0 if arg('free_running') else 0.5)"
+       doc="[s] ROS time after which the F/T input is stale (free-running sim time runs ahead of the wall clock)"/>
+  <arg name="result_file" default="" doc="the sequence also writes its result JSON (with the scene state) here"/>
+  <arg name="peg_set" default="h6"/>
+  <arg name="seed" default="1"/>
+  <arg name="noise" default="true"/>
+  <arg name="n_scans" default="8"/>
+  <arg name="rviz" default="false"/>
+  <arg name="exit_on_done" default="false" doc="end the launch when the sequence is done"/>
+  <arg name="stage_timeout" default="20.0" doc="[s] ROS time per step"/>
+  <arg name="codegen" default="false" doc="compile the task to C (first start takes ~30 s)"/>
+  <arg name="rsi_port" default="49152"/>
+  <arg name="gripper_port" default="5020"/>
+  <arg name="netft_port" default="49153"/>
+  <arg name="camera_prefix" default="/camera/parts"/>
+
+  <!-- runs cad_to_task now: the task file exists before any node starts -->
+  <param name="/cad_assembly/report" command="rosrun etasl_ros_control cad_to_task $(arg mates) -o $(arg task_file)"/>
+  <arg name="use_sim_time" value="$(eval arg('scene') == 'peg_cell' and arg('sim') and arg('hardware') == 'integrator' and arg('free_running'))"/>
+  <param name="/use_sim_time" value="$(arg use_sim_time)"/>
+  <param name="robot_description" textfile="$(find etasl_ros_control)/urdf/peg_cell.urdf"/>
+
+  <group if="$(eval arg('scene') == 'peg_cell')">
+  <rosparam subst_value="true">
+joint_state_controller:
+  type: joint_state_controller/JointStateController
+  publish_rate: 250
+etasl_controller_cmd:
+  type: etasl_ros_control/EtaslController
+  joints: [joint_a1, joint_a2, joint_a3, joint_a4, joint_a5, joint_a6]
+  task_specification: $(arg task_file)
+  input:
+    names: [peg1_frame, peg2_frame, peg3_frame, peg4_frame, peg5_frame, block_frame, netft_data]
+    types: [Frame, Frame, Frame, Frame, Frame, Frame, WrenchStamped]
+  input_frames: {netft_data: ft_frame}
+  input_max_age: {netft_data: $(arg netft_max_age)}
+  output:
+    names: [peg1_pose, peg2_pose, peg3_pose, peg4_pose, peg5_pose]
+    types: [Frame, Frame, Frame, Frame, Frame]
+  solver: {backend: daqp, reg: 1.0e-4, codegen: $(arg codegen)}
+  fault_cycles: 25
+  output_decimation: 5
+  </rosparam>
+
+  <node name="etasl_control_node" pkg="etasl_ros_control" type="etasl_control_node" output="screen" required="true">
+    <param name="hardware" value="$(arg hardware)"/>
+    <param name="realtime" value="$(eval not arg('use_sim_time'))"/>
+    <param name="joint_limits_file" value="$(find etasl_ros_control)/config/joint_limits.yaml"/>
+    <rosparam param="rsi" subst_value="true">{bind_host: 127.0.0.1, bind_port: $(arg rsi_port)}</rosparam>
+  </node>
+  <node if="$(eval arg('sim') and arg('hardware') == 'kuka_rsi')" name="kuka_rsi_simulator" pkg="etasl_ros_control"
+        type="kuka_rsi_simulator" output="log">
+    <param name="host" value="127.0.0.1"/>
+    <param name="port" value="$(arg rsi_port)"/>
+  </node>
+  <node name="jsc_spawner" pkg="etasl_ros_control" type="spawner" output="screen" args="joint_state_controller"/>
+  <node name="etasl_spawner" pkg="etasl_ros_control" type="spawner" output="screen" args="--timeout 90 etasl_controller_cmd"/>
+  <node name="robot_state_publisher" pkg="robot_state_publisher" type="robot_state_publisher"/>
+
+  <group if="$(arg sim)">
+    <node name="robotiq_2f_simulator" pkg="etasl_ros_control" type="robotiq_2f_simulator" output="log"
+          args="--port $(arg gripper_port)"/>
+    <node name="netft_simulator" pkg="etasl_ros_control" type="netft_simulator" output="log"
+          args="--port $(arg netft_port)"/>
+    <node name="scene_simulator" pkg="etasl_ros_control" type="scene_simulator" output="log">
+      <param name="peg_set" value="$(arg peg_set)"/>
+      <param name="seed" value="$(arg seed)"/>
+      <param name="noise" value="$(arg noise)"/>
+      <param name="camera_prefix" value="$(arg camera_prefix)"/>
+    </node>
+    <node name="sim_bridge" pkg="etasl_ros_control" type="sim_bridge" output="log"/>
+  </group>
+  <node name="robotiq_2f_driver" pkg="etasl_ros_control" type="robotiq_2f_driver" output="log">
+    <param name="transport" value="tcp"/>
+    <param name="address" value="127.0.0.1"/>
+    <param name="port" value="$(arg gripper_port)"/>
+    <param name="timeout" value="1.0"/>   <!-- [s] Modbus response timeout: room for a loaded (free-running) machine -->
+  </node>
+  <node name="netft_driver" pkg="etasl_ros_control" type="netft_driver" output="log">
+    <param name="address" value="127.0.0.1"/>
+    <param name="port" value="$(arg netft_port)"/>
+    <param name="frame_id" value="ft_frame"/>
+    <param name="max_age" value="0.2"/>
+    <remap from="netft_data" to="/etasl_controller_cmd/netft_data"/>
+  </node>
+  <node name="pose_republisher" pkg="etasl_ros_control" type="pose_republisher" output="log">
+    <param name="controller" value="etasl_controller_cmd"/>
+    <param name="camera_prefix" value="/camera/averaged"/>
+    <param name="rate_hz" value="0"/>
+  </node>
+
+  <node name="cad_sequence" pkg="etasl_ros_control" type="cad_to_task" args="sequence" output="screen"
+        required="$(arg exit_on_done)">
+    <param name="task_file" value="$(arg task_file)"/>
+    <param name="n_scans" value="$(arg n_scans)"/>
+    <param name="camera_prefix" value="$(arg camera_prefix)"/>
+    <param name="averaged_prefix" value="/camera/averaged"/>
+    <param name="scan_service" value="/scene_simulator/scan"/>
+    <param name="stage_timeout" value="$(arg stage_timeout)"/>
+    <param name="start_delay" value="1.0"/>
+    <param name="exit_on_done" value="$(arg exit_on_done)"/>
+    <param name="result_file" value="$(arg result_file)"/>
+  </node>
+  </group>
+
+  <!-- any other assembly: free-floating parts, drawn (cad_preview/markers), kinematic check on cad_preview/result -->
+  <node if="$(eval arg('scene') == 'free')" name="cad_preview" pkg="etasl_ros_control" type="cad_to_task"
+        args="preview" output="screen" required="$(arg exit_on_done)">
+    <param name="mates" value="$(arg mates)"/>
+    <param name="task_file" value="$(eval arg('task_file').replace('.py', '_free.py'))"/>
+    <param name="seed" value="$(arg seed_free)"/>
+    <param name="exit_on_done" value="$(arg exit_on_done)"/>
+    <param name="result_file" value="$(arg result_file)"/>
+  </node>
+  <node if="$(eval arg('scene') == 'free' and arg('rviz'))" name="preview_tf" pkg="tf2_ros"
+        type="static_transform_publisher" args="0 0 0 0 0 0 world base_link"/>
+  <node if="$(eval arg('rviz') and arg('scene') == 'peg_cell')" name="rviz" pkg="rviz" type="rviz"
+        args="-d $(find etasl_ros_control)/config/peg.rviz"/>
+  <node if="$(eval arg('rviz') and arg('scene') == 'free')" name="rviz" pkg="rviz" type="rviz"
+        args="-d $(find etasl_ros_control)/config/cad/cad_preview.rviz"/>
+</launch>

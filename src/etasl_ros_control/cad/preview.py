@@ -1,0 +1,158 @@
+"""Free-floating run of a generated task with the parts drawn in rviz (``cad_to_task preview``).
+
+For assemblies the simulated peg cell does not know: every part is a
+free-floating body (the task's "free" mode); the run starts each part
+0.2 m out along its removal direction with a seeded offset and tilt (as the
+tests do), plays the task's ``SEQUENCE`` in ROS time, publishes the parts as
+markers and finally the kinematic check of every mate (1e-4 m / 1e-3 rad).
+
+:ROS Parameters:
+    ``~mates`` (str, required): mate file. ``~task_file`` (str, '' = a temporary file).
+    ``~frame_id`` (str, ``base_link``), ``~origin`` (list of 3 floats [m], ``[0.5, 0, 0.1]``:
+    where the reference part sits), ``~seed`` (int, 1), ``~rate_hz`` (float, 25, marker rate),
+    ``~speed`` (float, 1: simulated seconds per ROS second), ``~exit_on_done`` (bool, false),
+    ``~result_file`` (str, '': also write the result JSON there).
+
+:Topics: out ``~markers`` (visualization_msgs/MarkerArray), ``~result`` (std_msgs/String JSON, latched:
+    completed, makespan_s, per-mate errors, ok).
+"""
+from __future__ import annotations
+
+import json
+import os
+import runpy
+import tempfile
+
+import numpy as np
+
+__all__ = ["start_poses", "main"]
+
+
+def start_poses(asm, dirs, W: np.ndarray, seed: int, out: float = 0.2) -> dict[str, np.ndarray]:
+    """Start pose (world) of every moving part: assembled pose moved ``out`` [m] along its removal
+    direction, plus a seeded offset (+-0.05 m) and tilt (+-0.3 rad)."""
+    from ..devices.peg_geometry import rpy_to_matrix
+    rng = np.random.default_rng(seed)
+    Tb_inv = np.linalg.inv(asm.components[asm.base].T_asm_comp)
+    res = {}
+    for p in asm.moving():
+        T = W @ Tb_inv @ asm.components[p].T_asm_comp
+        S = T.copy()
+        S[:3, 3] += W[:3, :3] @ Tb_inv[:3, :3] @ -dirs[p].insertion * out + rng.uniform(-0.05, 0.05, 3)
+        S[:3, :3] = rpy_to_matrix(rng.uniform(-0.3, 0.3, 3)) @ T[:3, :3]
+        res[p] = S
+    return res
+
+
+def _markers(asm, poses: dict[str, np.ndarray], frame_id: str, stamp):
+    from geometry_msgs.msg import Point, Pose, Quaternion
+    from std_msgs.msg import ColorRGBA
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    from .model import matrix_to_quat
+    arr = MarkerArray()
+    k = 0
+    for name, comp in asm.components.items():
+        T = poses.get(name)
+        if T is None:
+            continue
+        color = ColorRGBA(0.6, 0.6, 0.65, 1.0) if comp.fixed else ColorRGBA(0.9, 0.5, 0.1, 1.0)
+        for prim in comp.geometry:
+            Tw = T @ prim.T_comp_prim
+            m = Marker()
+            m.header.frame_id, m.header.stamp = frame_id, stamp
+            m.ns, m.id, m.action = name, k, Marker.ADD
+            k += 1
+            if prim.shape == "box":
+                m.type = Marker.CUBE
+                m.scale.x, m.scale.y, m.scale.z = prim.size
+            else:
+                m.type = Marker.CYLINDER
+                m.scale.x = m.scale.y = 2 * prim.size[0]
+                m.scale.z = prim.size[1]
+            q = matrix_to_quat(Tw[:3, :3])
+            m.pose = Pose(Point(*Tw[:3, 3]), Quaternion(*q))
+            m.color = color
+            arr.markers.append(m)
+    return arr
+
+
+def main() -> None:
+    import rospy
+    from std_msgs.msg import String
+    from visualization_msgs.msg import MarkerArray
+
+    from ..control.joint_limits import JointLimitsArrays
+    from ..solver import SolverConfig, TaskSolver
+    from ..task import TaskContext, load_task_file
+    from .analysis import analyse
+    from .directions import assembly_directions
+    from .geometry import check_assembly
+    from .mate_readers import read_mates
+    from .sequence import frame_from_flat
+    from .task_generation import generate_task, write_task
+
+    rospy.init_node("cad_preview")
+    asm = read_mates(rospy.get_param("~mates"))
+    dirs, notes = assembly_directions(asm)
+    task = rospy.get_param("~task_file", "") or os.path.join(tempfile.mkdtemp(), f"{asm.name}_task.py")
+    write_task(task, generate_task(asm, dirs, analyse(asm), asm.assumptions + notes))
+    ctx = TaskContext([])
+    load_task_file(ctx, task, mode="free")
+    e = np.zeros(0)
+    solver = TaskSolver(ctx, JointLimitsArrays([], e, e, e, e), 0.004, SolverConfig(codegen=False))
+    W = np.eye(4)
+    W[:3, 3] = rospy.get_param("~origin", [0.5, 0.0, 0.1])
+    solver.set_input(asm.base + "_frame", W)
+    for p, S in start_poses(asm, dirs, W, int(rospy.get_param("~seed", 1))).items():
+        solver.set_input(p + "_frame", S)
+    solver.start(e, 0.0)
+    steps = runpy.run_path(task, init_globals={"mode": "free"})["SEQUENCE"]
+    frame_id = rospy.get_param("~frame_id", "base_link")
+    speed = float(rospy.get_param("~speed", 1.0))
+    every = max(1, int(round(1.0 / (0.004 * float(rospy.get_param("~rate_hz", 25.0))))))
+    pub = rospy.Publisher("~markers", MarkerArray, queue_size=2, latch=True)
+    res_pub = rospy.Publisher("~result", String, queue_size=1, latch=True)
+
+    def poses() -> dict:
+        out = {p: frame_from_flat(solver.output(p + "_pose")) for p in asm.moving()}
+        out[asm.base] = W
+        return out
+    t, prev, cycle, completed = 0.0, None, 0, True
+    t_ros0 = rospy.get_time()
+    for group, event, _g in steps:
+        solver.activate_cmd(f"+{group}" + (f" -{prev}" if prev else ""))
+        t_end = t + 20.0
+        done = False
+        while t < t_end and not rospy.is_shutdown():
+            t += 0.004
+            solver.update(e, t)
+            cycle += 1
+            if cycle % every == 0:
+                pub.publish(_markers(asm, poses(), frame_id, rospy.Time.now()))
+                while not rospy.is_shutdown() and rospy.get_time() - t_ros0 < t / speed:
+                    rospy.sleep(0.002)
+            if event in solver.events:
+                done = True
+                break
+        if not done:
+            completed = False
+            break
+        prev = group
+    final = poses()
+    pub.publish(_markers(asm, final, frame_id, rospy.Time.now()))
+    errs = check_assembly(asm, final)
+    ok = completed and all(lin < 1e-4 and ang < 1e-3 for lin, ang in errs.values())
+    res = {"assembly": asm.name, "completed": completed, "makespan_s": t, "ok": ok,
+           "mates": {k: {"linear_m": lin, "angular_rad": ang} for k, (lin, ang) in errs.items()}}
+    res_pub.publish(String(json.dumps(res)))
+    path = rospy.get_param("~result_file", "")
+    if path:
+        with open(path, "w") as fh:
+            json.dump(res, fh, indent=1)
+    (rospy.loginfo if ok else rospy.logerr)("cad_preview: %s %s in %.2f s", asm.name,
+                                            "all mates hold" if ok else "NOT assembled", t)
+    if rospy.get_param("~exit_on_done", False):
+        rospy.sleep(0.5)
+        return
+    rospy.spin()
