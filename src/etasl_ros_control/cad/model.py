@@ -59,6 +59,9 @@ SUPPORTED = {
 }
 
 
+from ..rotations import matrix_to_quat as _matrix_to_quat, quat_to_matrix  # noqa: E402
+
+
 def unit(v: Sequence[float]) -> np.ndarray:
     """``v`` normalised; raises ValueError for a (near) zero vector."""
     a = np.asarray(v, dtype=float).reshape(3)
@@ -68,33 +71,9 @@ def unit(v: Sequence[float]) -> np.ndarray:
     return a / n
 
 
-def quat_to_matrix(q: Sequence[float]) -> np.ndarray:
-    """Quaternion (x, y, z, w) to a 3x3 rotation (normalised first)."""
-    x, y, z, w = np.asarray(q, dtype=float) / np.linalg.norm(q)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-
-
 def matrix_to_quat(R: np.ndarray) -> np.ndarray:
-    """3x3 rotation to a quaternion (x, y, z, w) with w >= 0."""
-    m = np.asarray(R, dtype=float)
-    t = np.trace(m)
-    if t > 0:
-        s = math.sqrt(t + 1.0) * 2
-        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
-    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-        s = math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2]) * 2
-        q = [0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s]
-    elif m[1, 1] > m[2, 2]:
-        s = math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2]) * 2
-        q = [(m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s]
-    else:
-        s = math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1]) * 2
-        q = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s, (m[1, 0] - m[0, 1]) / s]
-    q = np.array(q)
-    q /= np.linalg.norm(q)
-    return -q if q[3] < 0 else q
+    """3x3 rotation to a quaternion (x, y, z, w) with w >= 0, as an array."""
+    return np.array(_matrix_to_quat(np.asarray(R, dtype=float)))
 
 
 def pose_matrix(position: Sequence[float] = (0.0, 0.0, 0.0),

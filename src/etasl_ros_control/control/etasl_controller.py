@@ -69,36 +69,16 @@ ENGINE_TYPE = {"WrenchStamped": "Wrench", "PoseStamped": "Frame"}
 OUTPUT_TYPES = ("Scalar", "Vector", "Rotation", "Frame", "Twist", "Wrench")
 
 
+from ..rotations import matrix_to_quat, quat_to_matrix as _quat_to_matrix  # noqa: E402
+
+
 # -- message conversion (ROS-free helpers) -----------------------------------------
 def quat_to_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
     """Unit quaternion -> rotation matrix; raises InputError if |q| is not ~1 (within 1 %)."""
     n = math.sqrt(x * x + y * y + z * z + w * w)
     if not math.isfinite(n) or abs(n - 1.0) > 0.01:
         raise InputError(f"quaternion norm {n:.4g} is not 1")
-    x, y, z, w = x / n, y / n, z / n, w / n
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-
-
-def matrix_to_quat(R: np.ndarray) -> tuple[float, float, float, float]:
-    """Rotation matrix -> quaternion (x, y, z, w), w >= 0."""
-    t = R[0, 0] + R[1, 1] + R[2, 2]
-    if t > 0:
-        s = math.sqrt(t + 1.0) * 2
-        w, x, y, z = 0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s
-    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
-        s = math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2]) * 2
-        w, x, y, z = (R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s
-    elif R[1, 1] > R[2, 2]:
-        s = math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2]) * 2
-        w, x, y, z = (R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s
-    else:
-        s = math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1]) * 2
-        w, x, y, z = (R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s
-    if w < 0:
-        x, y, z, w = -x, -y, -z, -w
-    return x, y, z, w
+    return _quat_to_matrix((x, y, z, w))
 
 
 def msg_to_value(type_name: str, m: Any, frame: Optional[str] = None) -> Any:
