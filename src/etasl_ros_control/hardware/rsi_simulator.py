@@ -26,13 +26,15 @@ Units: degrees on the wire and in the ``*_deg`` arguments; stats in SI.
 """
 from __future__ import annotations
 
+import collections
 import dataclasses
 import heapq
-import math
 import json
+import math
 import random
 import select
 import socket
+import struct
 import time
 from typing import Any, Sequence
 
@@ -44,6 +46,9 @@ from .kuka_rsi.rsi_xml import DEG2RAD, N_AXES, check_mode, format_state, parse_r
 #: KR6 R900 sixx joint limits [deg] (kuka_experimental URDF)
 KR6_MIN_DEG = (-170.0, -190.0, -120.0, -185.0, -120.0, -350.0)
 KR6_MAX_DEG = (170.0, 45.0, 156.0, 185.0, 120.0, 350.0)
+_SO_TIMESTAMPNS = 35          # Linux SO_TIMESTAMPNS / SCM_TIMESTAMPNS
+_TIMESPEC = struct.Struct("@qq")
+_ANC_SIZE = socket.CMSG_SPACE(_TIMESPEC.size)
 #: stock simulator start pose [deg]
 STOCK_START_DEG = (0.0, -90.0, 90.0, 0.0, 90.0, 0.0)
 
@@ -78,13 +83,15 @@ class RsiSimulator:
         max_late: late or missing replies (cumulative) that stop RSI.
         faults: fault injection.
         ipoc0: first IPOC (default: from the seed).
+        trace: keep the last ``trace`` (IPOC, reply values) pairs for ``stats()["trace"]``.
     """
 
     def __init__(self, host: tuple[str, int], mode: str = "velocity",
                  start_deg: Sequence[float] = STOCK_START_DEG, bind: tuple[str, int] = ("127.0.0.1", 0),
                  period: float = 0.004, servo_tau: float = 0.0, correction_limit_deg: float = 90.0,
                  min_deg: Sequence[float] = KR6_MIN_DEG, max_deg: Sequence[float] = KR6_MAX_DEG,
-                 max_late: int = 100, faults: Faults | None = None, ipoc0: int | None = None):
+                 max_late: int = 100, faults: Faults | None = None, ipoc0: int | None = None,
+                 trace: int = 0):
         self.mode = check_mode(mode)
         self.host = (host[0], int(host[1]))
         self.period = float(period)
@@ -98,11 +105,18 @@ class RsiSimulator:
         self._rng = random.Random(self.faults.seed)
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind(bind)
+        self.sock.setblocking(False)
+        try:    # kernel arrival timestamps of the host's replies
+            self.sock.setsockopt(socket.SOL_SOCKET, _SO_TIMESTAMPNS, 1)
+        except OSError:
+            pass
+        self._rlist = (self.sock,)
         self.address = self.sock.getsockname()
         self.ipoc = int(ipoc0) if ipoc0 is not None else 1_000_000 + self._rng.randrange(1_000_000) * 4
         self.cycle = 0
         self._queue: list[tuple[float, int, bytes]] = []
         self._qn = 0
+        self.trace = collections.deque(maxlen=trace) if trace > 0 else None
         self._new_session(np.array(start_deg, dtype=float))
 
     # session ----------------------------------------------------------------
@@ -122,12 +136,17 @@ class RsiSimulator:
         n = N_AXES
         self._last_cmd_v = None           # host's commanded velocity of the last reply [rad/s]
         self._last_ak = None
+        self._last_reply_cycle = -2
         self.max_cmd_velocity = np.zeros(n)
         self.max_cmd_acceleration = np.zeros(n)
+        self.max_cmd_acceleration_cycle = -1
         self.max_robot_velocity = np.zeros(n)
         self.min_position_deg = start_deg.copy()
         self.max_position_deg = start_deg.copy()
         self.max_correction_deg = np.zeros(n)
+        self._rtt = np.zeros(200_000)        # reply round trips [s] of this session
+        self._n_rtt = 0
+        self._sent_at = None
 
     def restart(self, start_deg: Sequence[float] | None = None) -> None:
         """A new RSI session (RSI_OFF/RSI_ON): new start pose (default: where the robot is)."""
@@ -148,10 +167,21 @@ class RsiSimulator:
             start=list(self.start_deg * DEG2RAD), actual=list(self.actual_deg * DEG2RAD),
             max_cmd_velocity=list(self.max_cmd_velocity),
             max_cmd_acceleration=list(self.max_cmd_acceleration),
+            max_cmd_acceleration_cycle=self.max_cmd_acceleration_cycle,
             max_robot_velocity=list(self.max_robot_velocity),
             min_position=list(self.min_position_deg * DEG2RAD),
             max_position=list(self.max_position_deg * DEG2RAD),
-            max_correction=list(self.max_correction_deg * DEG2RAD))
+            max_correction=list(self.max_correction_deg * DEG2RAD),
+            trace=list(self.trace) if self.trace is not None else [],
+            **self._rtt_stats())
+
+    def _rtt_stats(self) -> dict[str, float]:
+        """Round trip state datagram -> matching reply as the robot sees it [ms]."""
+        r = self._rtt[: self._n_rtt] * 1000.0
+        if not len(r):
+            return {"rtt_p50_ms": float("nan"), "rtt_p99_ms": float("nan"), "rtt_max_ms": float("nan")}
+        return {"rtt_p50_ms": float(np.percentile(r, 50)), "rtt_p99_ms": float(np.percentile(r, 99)),
+                "rtt_max_ms": float(r.max())}
 
     # one cycle ----------------------------------------------------------------
     def _stop(self, reason: str) -> None:
@@ -214,23 +244,48 @@ class RsiSimulator:
                 self.c["sent"] += 1
             except OSError:
                 pass
+            if self._sent_at is None:
+                self._sent_at = time.monotonic()
+
+    def _recv(self):
+        """One queued reply: (data, addr, arrival as time.monotonic()) or None."""
+        try:
+            data, anc, _, addr = self.sock.recvmsg(8192, _ANC_SIZE)
+        except (BlockingIOError, OSError):
+            return None
+        now = time.monotonic()
+        arrival = now
+        for _, typ, raw in anc:
+            if typ == _SO_TIMESTAMPNS and len(raw) >= 16:
+                sec, nsec = _TIMESPEC.unpack_from(raw)
+                age = time.time() - (sec + nsec * 1e-9)
+                if 0.0 <= age < 1.0:
+                    arrival = now - age
+        return data, addr, arrival
 
     def _receive_until(self, t_end: float, expected: int) -> tuple[float, ...] | None:
-        """Serve the send queue and collect the reply for IPOC ``expected`` until ``t_end``."""
+        """Serve the send queue and collect the reply for IPOC ``expected`` that arrives by ``t_end``.
+
+        Arrival times are the kernel's, so the simulator's own scheduling delays
+        do not turn a reply that came in time into a late one (a KR C4 is not late).
+        """
         reply = None
         while True:
             now = time.monotonic()
             self._flush(now)
-            nxt = t_end if not self._queue else min(t_end, self._queue[0][0])
             if now >= t_end:
-                return reply
-            self.sock.settimeout(max(nxt - now, 1e-5))
-            try:
-                data, addr = self.sock.recvfrom(8192)
-            except (socket.timeout, BlockingIOError):
-                continue
-            except OSError:
-                continue
+                got = self._recv()          # what arrived while we were not looking
+                if got is None:
+                    return reply
+            else:
+                nxt = t_end if not self._queue else min(t_end, self._queue[0][0])
+                # select() waits with microsecond resolution (socket timeouts round up to ms)
+                if not select.select(self._rlist, (), (), max(nxt - now, 0.0))[0]:
+                    continue
+                got = self._recv()
+                if got is None:
+                    continue
+            data, addr, arrival = got
             if addr != self.host:
                 self.c["foreign_replies"] += 1
                 continue
@@ -239,18 +294,23 @@ class RsiSimulator:
             except RsiProtocolError:
                 self.c["bad_replies"] += 1
                 continue
-            if ipoc == expected and not self.stopped and not self.paused:
+            if ipoc == expected and arrival <= t_end and not self.stopped and not self.paused:
                 if reply is None:
                     reply = vals
+                    if self._sent_at is not None and self._n_rtt < len(self._rtt):
+                        self._rtt[self._n_rtt] = arrival - self._sent_at
+                        self._n_rtt += 1
                 else:
                     self.c["duplicate_replies"] += 1
-            elif ipoc < expected:
+            elif ipoc <= expected:
                 self.c["late_replies"] += 1
             else:
                 self.c["bad_replies"] += 1
 
     def _apply(self, reply: tuple[float, ...] | None) -> None:
         dt = self.period
+        if self.trace is not None:
+            self.trace.append((self.ipoc, None if reply is None else list(reply)))
         if reply is None:
             self.c["missing_replies"] += 1
             self.late_or_missing += 1
@@ -269,9 +329,14 @@ class RsiSimulator:
                 step = vals
             v = step * DEG2RAD / dt
             np.maximum(self.max_cmd_velocity, np.abs(v), out=self.max_cmd_velocity)
-            if self._last_cmd_v is not None:
-                np.maximum(self.max_cmd_acceleration, np.abs(v - self._last_cmd_v) / dt,
-                           out=self.max_cmd_acceleration)
+            # acceleration only between replies of consecutive cycles: across a missed
+            # cycle the robot itself stopped (velocity mode) or held (position mode)
+            if self._last_cmd_v is not None and self._last_reply_cycle == self.c["cycles"] - 1:
+                acc = np.abs(v - self._last_cmd_v) / dt
+                if np.any(acc > self.max_cmd_acceleration):
+                    self.max_cmd_acceleration_cycle = self.c["cycles"]
+                np.maximum(self.max_cmd_acceleration, acc, out=self.max_cmd_acceleration)
+            self._last_reply_cycle = self.c["cycles"]
             self._last_cmd_v = v
         lim = self.correction_limit
         over = np.abs(new_corr) > lim + 1e-9
@@ -301,18 +366,24 @@ class RsiSimulator:
         np.maximum(self.max_position_deg, self.actual_deg, out=self.max_position_deg)
         np.maximum(self.max_correction_deg, np.abs(self.correction_deg), out=self.max_correction_deg)
 
-    def run(self, duration: float | None = None, control=None) -> dict[str, Any]:
+    def run(self, duration: float | None = None, control=None, max_cycles: int | None = None) -> dict[str, Any]:
         """Run cycles for ``duration`` [s] (None: until a ``"stop"`` on ``control``).
 
         Args:
-            control: optional multiprocessing Connection polled once a cycle for
-                commands ``("stats",)``, ``("pause",)``, ``("restart", start_deg|None)``,
-                ``("stop",)``; ``stats``/``restart``/``pause`` are answered with stats.
+            duration: wall time to run [s]; None runs until stopped.
+            control: optional channel (``poll()``, ``recv()``, ``send()``, e.g.
+                ``StdioControl``) polled once a cycle for the commands
+                ``["stats"]``, ``["pause"]``, ``["restart", start_deg|None]``,
+                ``["stop"]``; each is answered with the stats.
+            max_cycles: stop after this many cycles.
         """
         t = time.monotonic()
         t_stop = None if duration is None else t + duration
-        while t_stop is None or t < t_stop:
+        n = 0
+        while (t_stop is None or t < t_stop) and (max_cycles is None or n < max_cycles):
+            n += 1
             active = not (self.stopped or self.paused)
+            self._sent_at = None
             if active:
                 self._send_state(t)
             expected = self.ipoc
@@ -389,11 +460,13 @@ class SimulatorProcess:
         bind_port: robot socket port (0 picks one).
         servo_tau: servo lag [s].
         max_late: late/missing replies that stop RSI.
+        realtime: ask for SCHED_FIFO (the simulated KR C4 should not be the late one).
+        extra_args: more CLI arguments of the node (e.g. ``["--trace", "500"]``).
     """
 
     def __init__(self, host: tuple[str, int], mode: str = "velocity", faults: Faults | dict | None = None,
                  start_deg: Sequence[float] = STOCK_START_DEG, bind_port: int = 0, servo_tau: float = 0.0,
-                 max_late: int = 100, extra_args: Sequence[str] = ()):
+                 max_late: int = 100, realtime: bool = False, extra_args: Sequence[str] = ()):
         import os
         import subprocess
         import sys
@@ -404,7 +477,7 @@ class SimulatorProcess:
                "--control-stdio", "--host", host[0], "--port", str(host[1]), "--mode", mode,
                "--bind-port", str(bind_port), "--servo-tau", str(servo_tau), "--max-late", str(max_late),
                "--start-deg", ",".join(str(float(x)) for x in start_deg)] + faults_to_args(faults) \
-            + list(extra_args)
+            + (["--realtime"] if realtime else []) + list(extra_args)
         self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env, text=True,
                                      bufsize=1)
         line = self._readline(30.0)

@@ -18,7 +18,9 @@ Without ROS: ``kuka_rsi_simulator --no-ros --host 127.0.0.1 --port 49152 ...``
 (same names as options); ``--duration`` stops after that many seconds and
 prints the final stats as one JSON line; ``--control-stdio`` takes JSON
 commands (``["stats"]``, ``["pause"]``, ``["restart", start_deg|null]``,
-``["stop"]``) on stdin and answers each with a JSON line of stats.
+``["stop"]``) on stdin and answers each with a JSON line of stats;
+``--realtime`` asks for SCHED_FIFO priority (benches: the simulated
+controller should not be the one that is late).
 """
 from __future__ import annotations
 
@@ -47,7 +49,10 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--servo-tau", type=float, default=0.0)
     p.add_argument("--max-late", type=int, default=100)
     p.add_argument("--duration", type=float, default=None)
+    p.add_argument("--trace", type=int, default=0, help="keep the last N replies in the stats")
     p.add_argument("--control-stdio", action="store_true")
+    p.add_argument("--realtime", action="store_true",
+                   help="run with SCHED_FIFO priority when allowed (it plays a real-time controller)")
     for k, t in _FAULTS.items():
         p.add_argument("--" + k.replace("_", "-"), type=t, default=getattr(Faults(), k))
     return p
@@ -60,10 +65,18 @@ def _start(text: str | Sequence[float]) -> list[float]:
     return vals
 
 
+def _realtime() -> None:
+    import os
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(60))
+    except (OSError, AttributeError) as e:
+        print(f"kuka_rsi_simulator: no real-time priority ({e})", file=sys.stderr)
+
+
 def _run(cfg: dict, control=None, duration: float | None = None) -> dict:
     sim = RsiSimulator((cfg["host"], cfg["port"]), mode=cfg["mode"], start_deg=_start(cfg["start_deg"]),
                        bind=(cfg["bind_host"], cfg["bind_port"]), servo_tau=cfg["servo_tau"],
-                       max_late=cfg["max_late"], faults=Faults(**{k: cfg[k] for k in _FAULTS}))
+                       max_late=cfg["max_late"], trace=cfg.get("trace", 0), faults=Faults(**{k: cfg[k] for k in _FAULTS}))
     try:
         if control is not None:
             control.send({"address": list(sim.address)})
@@ -77,7 +90,9 @@ def main(argv: Sequence[str] | None = None) -> None:
     if "--no-ros" in argv:
         a = _parser().parse_args(argv)
         cfg = {k: getattr(a, k) for k in ("host", "port", "bind_host", "bind_port", "mode", "start_deg",
-                                           "servo_tau", "max_late", *_FAULTS)}
+                                           "servo_tau", "max_late", "trace", *_FAULTS)}
+        if a.realtime:
+            _realtime()
         if a.control_stdio:
             _run(cfg, StdioControl(), a.duration)
         else:

@@ -7,9 +7,12 @@ it as a RobotHW, either in its own thread of control (inline) or in a child
 process (``io_process=True``).
 
 States: ``connecting`` (waiting for the first valid datagram, which latches
-the start pose), ``running``, ``error`` (``fault`` says why; valid datagrams
-are still answered with braking steps to stand-still, the controller does
-not run; ``restart()`` goes back to ``connecting``), ``closed``.
+the start pose), ``running``, ``error`` (``fault`` says why; the controller
+does not run; ``restart()`` goes back to ``connecting``), ``closed``. In the
+error state after persistent malformed datagrams (same RSI session) the
+robot keeps being answered with braking steps to stand-still; after a
+silence or an RSI session change nothing is answered (the start pose is
+unknown) until the link reconnects.
 
 Units: rad, rad/s inside; degrees only on the wire; time in s (monotonic).
 """
@@ -17,14 +20,13 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Callable
 
 import numpy as np
 
 from ...control.joint_limits import JointLimitsArrays, VelocityJointSaturation
 from ...exceptions import HardwareInterfaceError, RsiProtocolError
 from .guard import PositionGuard
-from .rsi_xml import DEG2RAD, N_AXES, RAD2DEG, REPLY_DECIMALS, RsiState, check_mode, format_reply, parse_ipoc
+from .rsi_xml import N_AXES, RAD2DEG, REPLY_DECIMALS, RsiState, check_mode, format_reply, parse_ipoc
 from .udp import RsiUdpSocket
 
 CONNECTING, RUNNING, ERROR, CLOSED = "connecting", "running", "error", "closed"
@@ -35,6 +37,7 @@ COUNTER_NAMES = (
     "stale_datagrams", "skipped_datagrams", "missed_cycles", "replies", "late_replies",
     "missed_replies", "saturation_events", "position_guard_events", "position_clamps",
     "bad_commands", "timeouts", "persistent_faults", "error_state_replies", "lost_replies",
+    "error_state_ignored", "session_changes",
 )
 
 
@@ -57,6 +60,10 @@ class RsiLink:
         min_first_datagram: a first datagram shorter than this is dropped [bytes].
         auto_reconnect: in error state, let a new robot session (valid
             datagrams after a silence) reconnect without ``restart()``.
+        position_margin: distance kept from joint limits and the RSI window [rad].
+        reply_margin: network round trip allowance [s]: a reply sent later
+            than (arrival of the next datagram - reply_margin) is taken as too
+            late for the robot (position mode, when no Delay tells).
     """
 
     def __init__(self, mode: str, limits: JointLimitsArrays, bind_host: str = "0.0.0.0",
@@ -64,7 +71,7 @@ class RsiLink:
                  period: float = 0.004, timeout: float = 1.0, correction_limit: float = math.radians(90.0),
                  max_consecutive_faults: int = 25, late_reply: float = 0.0035,
                  min_first_datagram: int = 100, auto_reconnect: bool = False,
-                 position_margin: float = math.radians(0.5)):
+                 position_margin: float = math.radians(0.5), reply_margin: float = 0.0003):
         self.mode = check_mode(mode)
         if len(limits.names) != N_AXES:
             raise HardwareInterfaceError(f"RSI drives {N_AXES} axes, got limits for {limits.names}")
@@ -76,6 +83,7 @@ class RsiLink:
         self.late_reply = float(late_reply)
         self.min_first_datagram = int(min_first_datagram)
         self.auto_reconnect = bool(auto_reconnect)
+        self.reply_margin = float(reply_margin)
         self.counters: dict[str, int] = {k: 0 for k in COUNTER_NAMES}
         self.udp = RsiUdpSocket(bind_host, bind_port, robot_host, robot_port, counters=self.counters)
         self.rx = RsiState(mode)
@@ -97,7 +105,6 @@ class RsiLink:
         self.pending_ipoc: int | None = None
         self.rx_time = 0.0
         self.cycles_since_last = 1
-        self.on_connect: list[Callable[[], None]] = []
         self._last_valid = time.monotonic()
         self._consecutive_bad = 0
         self._first = True
@@ -107,7 +114,12 @@ class RsiLink:
         self._sent_deg = np.zeros(N_AXES)
         self._cmd_deg = np.zeros(N_AXES)
         self._prev_cmd = np.zeros(N_AXES)
-        self._last_delay = 0
+        self._base_ipoc = -1
+        self._base_delay = 0
+        self._answered_since_base = 0
+        self._answer_in_error = False
+        self._assumed_lost = 0
+        self._last_send_time = 0.0
 
     # state ------------------------------------------------------------
     @property
@@ -130,7 +142,9 @@ class RsiLink:
         self._consecutive_bad = 0
         self.pending_ipoc = None
 
-    def _set_fault(self, reason: str) -> None:
+    def _set_fault(self, reason: str, answer: bool = False) -> None:
+        """Error state; ``answer``: keep braking the robot to stand-still (same session)."""
+        self._answer_in_error = answer
         self.state = ERROR
         self.fault = reason
         self.pending_ipoc = None
@@ -143,7 +157,11 @@ class RsiLink:
         # fresh RSI session (AIPos == ASPos) or a restart inside a running one
         self.command_position[:] = rx.position
         self._prev_cmd[:] = rx.position
-        self._last_delay = rx.delay
+        self._base_ipoc = rx.ipoc
+        self._base_delay = rx.delay
+        self._answered_since_base = 0
+        self._assumed_lost = 0
+        self._last_send_time = 0.0
         self.command_velocity[:] = 0.0
         self.saturation.reset()
         self.guard.set_window(self.start_position, self.correction_limit)
@@ -155,13 +173,11 @@ class RsiLink:
         self.counters["connects"] += 1
         self.last_ipoc = rx.ipoc
         self.pending_ipoc = rx.ipoc
-        self.rx_time = now
+        self.rx_time = self.udp.rx_time
         self.cycles_since_last = 1
         self._last_valid = now
         self._consecutive_bad = 0
         self._first = False
-        for cb in self.on_connect:
-            cb()
 
     # receive ------------------------------------------------------------
     def wait(self, timeout: float) -> bool:
@@ -227,11 +243,20 @@ class RsiLink:
         except RsiProtocolError:
             c["bad_datagrams"] += 1
             ipoc = parse_ipoc(data)
-            if ipoc is not None and ipoc > self.last_ipoc:
+            if ipoc is not None and ipoc > self.last_ipoc and (self.state == RUNNING or self._answer_in_error):
                 if self.pending_ipoc is not None:
                     c["skipped_datagrams"] += 1
                     self.pending_ipoc = None
                 self._step_cycles(ipoc)
+                if self.mode == "position" and self._last_send_time > self.udp.rx_time - self.reply_margin:
+                    # No Delay to tell whether our last reply was applied. The robot sends
+                    # a datagram right after its deadline: a reply sent later than
+                    # (arrival of this one - margin) came too late, and the robot holds the
+                    # AK before it (HOLDON=1). Step back rather than risk a double step.
+                    self.command_position[:] = self._prev_cmd
+                    self._assumed_lost += 1
+                    c["lost_replies"] += 1
+                self.rx_time = self.udp.rx_time
                 self._brake_reply(ipoc)
                 c["braking_replies"] += 1
             else:
@@ -240,10 +265,22 @@ class RsiLink:
                 self._consecutive_bad += 1
                 if self._consecutive_bad >= self.max_consecutive_faults:
                     c["persistent_faults"] += 1
-                    self._set_fault(f"{self._consecutive_bad} consecutive malformed RSI datagrams")
+                    self._set_fault(f"{self._consecutive_bad} consecutive malformed RSI datagrams",
+                                    answer=True)
             return False
         if ipoc <= self.last_ipoc:
             c["stale_datagrams"] += 1
+            return False
+        if self.mode == "position" and self.state == RUNNING and \
+                np.max(np.abs(rx.setpoint - self.start_position)) > 1e-3:
+            # ASPos (the KRL setpoint) is constant within one RSI session: the robot
+            # restarted RSI elsewhere (at the same pose AK would mean the same: harmless)
+            c["session_changes"] += 1
+            self.pending_ipoc = None
+            if self.auto_reconnect:
+                self._latch(now)
+                return True
+            self._set_fault("RSI session changed (ASPos moved); restart needed")
             return False
         if self.pending_ipoc is not None:
             c["skipped_datagrams"] += 1
@@ -251,23 +288,40 @@ class RsiLink:
         self._step_cycles(ipoc)
         self._last_valid = now
         if self.mode == "position":
-            # Delay D counts the robot's late/missing replies. More of them than the
-            # datagrams we never saw means our last reply was not applied: the robot
-            # holds the AK before it (HOLDON=1), so step the integrator back to it.
-            lost = rx.delay - self._last_delay - (self.cycles_since_last - 1)
-            self._last_delay = rx.delay
-            if lost > 0:
-                c["lost_replies"] += 1
-                self.command_position[:] = self._prev_cmd
+            self._check_lost_reply(ipoc)
+        if self.state == ERROR and not self._answer_in_error:
+            c["error_state_ignored"] += 1
+            return False
         if self.state == ERROR:
             # controller is not running: hold the robot (brake to stand-still)
+            self.rx_time = self.udp.rx_time
             self._brake_reply(ipoc)
             c["error_state_replies"] += 1
             return False
         self._consecutive_bad = 0
         self.pending_ipoc = ipoc
-        self.rx_time = now
+        self.rx_time = self.udp.rx_time
         return True
+
+    def _check_lost_reply(self, ipoc: int) -> None:
+        """Position mode: step the integrator back when the robot did not apply our last reply.
+
+        Delay D counts the robot's late/missing replies up to the previous cycle.
+        Over the ``n`` cycles since the last valid datagram we answered ``a``;
+        if D grew by more than the ``n - a`` we left unanswered, a reply of ours
+        was late or lost. The robot then holds the AK before it (HOLDON=1); we
+        assume the lost one is the last (a late host) and step back to it.
+        """
+        rx = self.rx
+        n = int(round((ipoc - self._base_ipoc) / self.period_ms))
+        lost = rx.delay - self._base_delay - (n - self._answered_since_base) - self._assumed_lost
+        if lost > 0 and self._answered_since_base:
+            self.counters["lost_replies"] += 1
+            self.command_position[:] = self._prev_cmd
+        self._assumed_lost = 0
+        self._base_ipoc = ipoc
+        self._base_delay = rx.delay
+        self._answered_since_base = 0
 
     def _step_cycles(self, ipoc: int) -> None:
         k = int(round((ipoc - self.last_ipoc) / self.period_ms)) if self.last_ipoc >= 0 else 1
@@ -293,12 +347,6 @@ class RsiLink:
             v[:] = self.command_velocity
         self._send(v, ipoc)
         self.pending_ipoc = None
-        lat = time.monotonic() - self.rx_time
-        self.last_latency = lat
-        if lat > self.max_latency:
-            self.max_latency = lat
-        if lat > self.late_reply:
-            self.counters["late_replies"] += 1
         return True
 
     def brake(self) -> bool:
@@ -344,6 +392,14 @@ class RsiLink:
                 sent[i] += inc
         self.udp.send(format_reply(self.mode, out, ipoc))
         c["replies"] += 1
+        self._answered_since_base += 1
+        lat = time.monotonic() - self.rx_time
+        self.last_latency = lat
+        if lat > self.max_latency:
+            self.max_latency = lat
+        self._last_send_time = self.rx_time + lat
+        if lat > self.late_reply:
+            c["late_replies"] += 1
 
     def close(self) -> None:
         if self.state != CLOSED:

@@ -14,10 +14,11 @@ velocity command is integrated from the last *commanded* position). Limits
 (VelocityJointSaturation plus a position guard over the joint limits and the
 +-90 deg RSI correction window) are enforced before anything is sent.
 
-With ``io_process=True`` the socket and the in-cycle logic run in a child
-process (see ``rsi_process.py``): rospy's threads then cannot delay a reply,
-and a controller that misses the reply deadline gets a braking step sent for
-it instead of a missing reply.
+With ``io_process=True`` (the default) the socket and the in-cycle logic run
+in a child process (see ``rsi_process.py``): rospy's threads then cannot
+delay a reply, and a controller that misses the reply deadline gets a braking
+step sent for it instead of a missing reply. Counters then arrive from the
+child every 50 cycles and on every status change.
 """
 from __future__ import annotations
 
@@ -31,7 +32,8 @@ import numpy as np
 from ...control.hardware_interface import JOINT_STATE_INTERFACE, VELOCITY_JOINT_INTERFACE, RobotHW
 from ...control.joint_limits import JointLimitsArrays
 from ...exceptions import HardwareInterfaceError
-from .link import CONNECTING, ERROR, RUNNING, RsiLink
+from .link import RsiLink
+from .rsi_xml import check_mode
 
 KR6_JOINTS = ("joint_a1", "joint_a2", "joint_a3", "joint_a4", "joint_a5", "joint_a6")
 
@@ -64,7 +66,9 @@ class KukaRsiHW(RobotHW):
         max_consecutive_faults: bad datagrams in a row that stop the link.
         late_reply: reply latency counted as late [s].
         auto_reconnect: leave the error state on a new robot session by itself.
-        io_process: run socket I/O and limits in a child process.
+        io_process: run socket I/O and limits in a child process (default:
+            measured with bench/rsi_io.py, two rospy-like threads in the
+            process made 11 % of inline replies late, none in a child).
         reply_deadline: (io_process) how long the child waits for the
             controller's command before it sends a braking step itself [s].
         tune_python: call ``tune_python_for_realtime()`` in ``init()``.
@@ -82,12 +86,15 @@ class KukaRsiHW(RobotHW):
                  mode: str = "velocity", bind_host: str = "0.0.0.0", bind_port: int = 49152,
                  robot_host: str = "", robot_port: int = 0, period: float = 0.004, timeout: float = 1.0,
                  correction_limit_deg: float = 90.0, max_consecutive_faults: int = 25,
-                 late_reply: float = 0.0035, auto_reconnect: bool = False, io_process: bool = False,
+                 late_reply: float = 0.0035, auto_reconnect: bool = False, io_process: bool = True,
                  reply_deadline: float = 0.0025, tune_python: bool = True):
         super().__init__(joint_names, (JOINT_STATE_INTERFACE, VELOCITY_JOINT_INTERFACE))
         if list(limits.names) != list(self.joint_names):
+            missing = [j for j in self.joint_names if j not in limits.names]
+            if missing:
+                raise HardwareInterfaceError(f"RSI: no joint limits for {missing}; limits cover {limits.names}")
             limits = limits.subset(self.joint_names)
-        self.mode = mode
+        self.mode = check_mode(mode)
         self.period = float(period)
         self.tune_python = tune_python
         self.reconnected = False
@@ -123,6 +130,11 @@ class KukaRsiHW(RobotHW):
     @property
     def command_position(self) -> np.ndarray:
         return self._link.command_position
+
+    @property
+    def cycle_start(self) -> float:
+        """``time.monotonic()`` at which the robot's current datagram arrived [s] (the cycle's start)."""
+        return self._link.rx_time
 
     @property
     def address(self) -> tuple[str, int]:

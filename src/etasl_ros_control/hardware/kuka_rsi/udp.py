@@ -3,17 +3,24 @@
 Binds to the configured host address/port, accepts datagrams only from the
 configured robot address (others are ignored and counted), replies to the
 robot's source address. Receive buffers are preallocated; timeouts are
-monotonic wall time (the socket's own poll timeout).
+monotonic wall time; the arrival time of each datagram comes from the kernel
+(SO_TIMESTAMPNS), so reply latencies count time spent in the socket buffer.
 """
 from __future__ import annotations
 
+import select
 import socket
+import struct
 import time
 
 from ...exceptions import HardwareInterfaceError
 
 #: larger than any RSI datagram (the stock config is about 400 bytes)
 BUFFER_SIZE = 8192
+#: Linux SO_TIMESTAMPNS / SCM_TIMESTAMPNS (not exported by the socket module)
+_SO_TIMESTAMPNS = 35
+_TIMESPEC = struct.Struct("@qq")
+_ANC_SIZE = socket.CMSG_SPACE(_TIMESPEC.size)
 
 
 class RsiUdpSocket:
@@ -42,7 +49,17 @@ class RsiUdpSocket:
         except OSError as e:
             self._sock.close()
             raise HardwareInterfaceError(f"RSI: cannot bind UDP {bind_host}:{bind_port}: {e}") from e
+        self._sock.setblocking(False)
+        self._rlist = (self._sock,)
+        try:    # kernel receive timestamps: the true arrival time, even when we read late
+            self._sock.setsockopt(socket.SOL_SOCKET, _SO_TIMESTAMPNS, 1)
+            self._stamped = True
+        except OSError:
+            self._stamped = False
+        #: time.monotonic() at which the last accepted datagram reached the host [s]
+        self.rx_time = 0.0
         self._buf = bytearray(BUFFER_SIZE)
+        self._bufs = [self._buf]
         self._view = memoryview(self._buf)
         self._peer: tuple[str, int] | None = None
         self.counters = counters if counters is not None else {}
@@ -70,42 +87,40 @@ class RsiUdpSocket:
         polls once without blocking.
         """
         sock = self._sock
-        sock.settimeout(timeout if timeout > 0 else 0.0)
         deadline = time.monotonic() + timeout
         while True:
             try:
-                n, addr = sock.recvfrom_into(self._buf, BUFFER_SIZE)
-            except (socket.timeout, BlockingIOError):
-                return None
-            except OSError:
-                # e.g. ICMP port unreachable surfaced as ECONNREFUSED on Linux: not fatal
-                n = -1
-            if n >= 0 and ((self.robot_host and addr[0] != self.robot_host)
-                           or (self.robot_port and addr[1] != self.robot_port)):
-                self.counters["foreign_datagrams"] += 1
-                n = -1
-            elif n >= BUFFER_SIZE:
-                self.counters["truncated"] += 1
-                n = -1
-            if n >= 0:
-                self._peer = addr
-                self.counters["received"] += 1
-                return self._view[:n]
-            remaining = deadline - time.monotonic()
-            sock.settimeout(remaining if remaining > 0 else 0.0)
-
-    def drain(self) -> int:
-        """Drop every datagram already queued; return how many were dropped."""
-        k = 0
-        self._sock.settimeout(0.0)
-        while True:
-            try:
-                self._sock.recvfrom_into(self._buf, BUFFER_SIZE)
-            except (BlockingIOError, socket.timeout):
-                return k
-            except OSError:
+                if self._stamped:
+                    n, anc, _, addr = sock.recvmsg_into(self._bufs, _ANC_SIZE)
+                else:
+                    n, addr = sock.recvfrom_into(self._buf, BUFFER_SIZE)
+                    anc = ()
+            except BlockingIOError:
+                # select() waits with microsecond resolution (socket timeouts round up to ms)
+                remaining = deadline - time.monotonic()
+                if remaining <= 0 or not select.select(self._rlist, (), (), remaining)[0]:
+                    return None
                 continue
-            k += 1
+            except OSError:
+                continue    # e.g. an ICMP port-unreachable reported as ECONNREFUSED: not fatal
+            if (self.robot_host and addr[0] != self.robot_host) or \
+                    (self.robot_port and addr[1] != self.robot_port):
+                self.counters["foreign_datagrams"] += 1
+                continue
+            if n >= BUFFER_SIZE:
+                self.counters["truncated"] += 1
+                continue
+            self._peer = addr
+            self.counters["received"] += 1
+            now = time.monotonic()
+            self.rx_time = now
+            for _, typ, data in anc:
+                if typ == _SO_TIMESTAMPNS and len(data) >= 16:
+                    sec, nsec = _TIMESPEC.unpack_from(data)
+                    age = time.time() - (sec + nsec * 1e-9)
+                    if 0.0 <= age < 1.0:
+                        self.rx_time = now - age
+            return self._view[:n]
 
     def send(self, data: bytes) -> bool:
         """Send to the last accepted peer; False (counted) when there is none or it fails."""

@@ -1,0 +1,283 @@
+"""RSI I/O in its own process: ``RsiProcessLink`` (parent side) and the child's main loop.
+
+The child owns the UDP socket and an ``RsiLink``: it receives the robot's
+datagram, hands the state to the parent, waits up to ``reply_deadline`` for
+the parent's velocity command and sends the limited reply; when the command
+is late it sends a braking step itself (counted as ``late_commands``), so the
+robot gets a valid reply every cycle whatever the parent's threads do.
+
+Parent and child talk over an AF_UNIX SOCK_SEQPACKET pair with fixed-size
+packed messages (no pickling per cycle):
+
+* child -> parent ``S``: one cycle's state (IPOC, connection id, arrays).
+* parent -> child ``C``: the velocity command for an IPOC [rad/s].
+* child -> parent ``K``: counters and status as JSON (every 50 cycles and on
+  every status change); parent -> child ``R`` restart, ``X`` exit.
+
+The child is a fresh interpreter (``python -m``), not a fork of a process
+that may run rospy threads. Units as in ``link.py`` (rad, rad/s, s).
+"""
+from __future__ import annotations
+
+import gc
+import json
+import os
+import select
+import socket
+import struct
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ...exceptions import HardwareInterfaceError
+from .rsi_xml import N_AXES
+
+# state: type, pad, connection id, cycles since last, ipoc, receipt time, 5 x 6 doubles
+_STATE = struct.Struct("<cxxxiiqd%dd" % (5 * N_AXES))
+_CMD = struct.Struct("<cxxxxxxxq%dd" % N_AXES)
+_MAXMSG = 65536
+_COUNTERS_EVERY = 50
+
+
+class _RxView:
+    """What KukaRsiHW.read() needs of the last state (arrays, rad / rad/s)."""
+
+    def __init__(self):
+        self.position = np.zeros(N_AXES)
+        self.velocity = np.zeros(N_AXES)
+        self.effort = np.zeros(N_AXES)
+
+
+class RsiProcessLink:
+    """Parent-side stand-in for ``RsiLink`` with the I/O in a child process.
+
+    Args:
+        link_kwargs: ``RsiLink`` keyword arguments (limits as JointLimitsArrays).
+        reply_deadline: the child waits this long after a datagram for the
+            command before braking on its own [s].
+        start_timeout: how long to wait for the child to bind [s].
+    """
+
+    def __init__(self, link_kwargs: dict, reply_deadline: float = 0.0025, start_timeout: float = 30.0):
+        lim = link_kwargs["limits"]
+        cfg = dict(link_kwargs, limits=dict(names=list(lim.names), min_position=list(lim.min_position),
+                                            max_position=list(lim.max_position),
+                                            max_velocity=list(lim.max_velocity),
+                                            max_acceleration=list(lim.max_acceleration)),
+                   reply_deadline=reply_deadline)
+        self._sock, child = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+        src = str(Path(__file__).resolve().parents[3])
+        env = dict(os.environ, PYTHONPATH=src + os.pathsep + os.environ.get("PYTHONPATH", ""))
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "etasl_ros_control.hardware.kuka_rsi.rsi_process", str(child.fileno()),
+             json.dumps(cfg, default=_json_default)], pass_fds=(child.fileno(),), env=env)
+        child.close()
+        self.counters: dict[str, int] = {}
+        self.fault = ""
+        self.state = "connecting"
+        self.connection_id = 0
+        self.cycles_since_last = 1
+        self.rx = _RxView()
+        self.start_position = np.zeros(N_AXES)
+        self.command_position = np.zeros(N_AXES)
+        self.address: tuple[str, int] = ("", 0)
+        #: time.monotonic() at which the child received the current datagram [s]
+        self.rx_time = 0.0
+        self._ipoc: int | None = None
+        self._buf = bytearray(_MAXMSG)
+        self._cmd = bytearray(_CMD.size)
+        self._sock.settimeout(start_timeout)
+        try:
+            n = self._sock.recv_into(self._buf)
+        except socket.timeout:
+            n = 0
+        if n == 0 or self._buf[0:1] != b"K":
+            self.close()
+            raise HardwareInterfaceError("RSI I/O process did not start (see its stderr)")
+        self._status(n)
+        if self.state == "closed":
+            raise HardwareInterfaceError(f"RSI I/O process failed: {self.fault}")
+
+    @property
+    def status(self) -> str:
+        return f"error: {self.fault}" if self.state == "error" else self.state
+
+    def _status(self, n: int) -> None:
+        msg = json.loads(bytes(self._buf[1:n]))
+        self.counters.update(msg["counters"])
+        self.fault = msg["fault"]
+        self.state = msg["state"]
+        if "address" in msg:
+            self.address = tuple(msg["address"])
+
+    def _state(self) -> None:
+        vals = _STATE.unpack_from(self._buf)
+        _, self.connection_id, self.cycles_since_last, self._ipoc, self.rx_time = vals[:5]
+        a = vals[5:]
+        n = N_AXES
+        self.rx.position[:] = a[0:n]
+        self.rx.velocity[:] = a[n:2 * n]
+        self.rx.effort[:] = a[2 * n:3 * n]
+        self.start_position[:] = a[3 * n:4 * n]
+        self.command_position[:] = a[4 * n:5 * n]
+
+    def wait(self, timeout: float) -> bool:
+        """Next cycle's state from the child (the newest if several queued); False on timeout."""
+        if self.state == "closed":
+            return False
+        deadline = time.monotonic() + timeout
+        got = False
+        sock = self._sock
+        while True:
+            remaining = deadline - time.monotonic()
+            sock.settimeout(0.0 if got or remaining <= 0 else remaining)
+            try:
+                n = sock.recv_into(self._buf)
+            except (socket.timeout, BlockingIOError):
+                return got
+            if n == 0:
+                self.state, self.fault = "closed", "RSI I/O process exited"
+                return False
+            kind = self._buf[0:1]
+            if kind == b"S":
+                self._state()
+                got = True
+            elif kind == b"K":
+                self._status(n)
+
+    def reply(self, velocity_command: np.ndarray) -> bool:
+        """Send the command for the last state's IPOC; the child limits and sends it."""
+        if self._ipoc is None:
+            return False
+        _CMD.pack_into(self._cmd, 0, b"C", self._ipoc, *velocity_command)
+        self._ipoc = None
+        try:
+            self._sock.send(self._cmd)
+        except OSError:
+            return False
+        return True
+
+    def restart(self) -> None:
+        """Leave the error state (the child re-latches on the next valid datagram)."""
+        self._sock.send(b"R")
+        self.state, self.fault = "connecting", ""
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            try:
+                self._sock.send(b"X")
+            except OSError:
+                pass
+            try:
+                self.proc.wait(5.0)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(5.0)
+        self.state = "closed"
+        self._sock.close()
+
+
+def _json_default(o):
+    if isinstance(o, np.generic):
+        return o.item()
+    raise TypeError(type(o))
+
+
+# ---------------------------------------------------------------------- child
+def _child(fd: int, cfg: dict) -> None:
+    from ...control.joint_limits import JointLimitsArrays
+    from .link import RsiLink
+
+    sock = socket.socket(fileno=fd)
+    sock.setblocking(False)
+    rlist = (sock,)
+    lim = cfg.pop("limits")
+    deadline = float(cfg.pop("reply_deadline"))
+    limits = JointLimitsArrays(lim["names"], *(np.array(lim[k], dtype=float) for k in (
+        "min_position", "max_position", "max_velocity", "max_acceleration")))
+
+    def status(extra: dict | None = None) -> None:
+        msg = {"counters": link.counters, "fault": link.fault, "state": link.state}
+        if extra:
+            msg.update(extra)
+        sock.send(b"K" + json.dumps(msg).encode())
+
+    try:
+        link = RsiLink(limits=limits, **cfg)
+    except Exception as e:  # noqa: BLE001 - reported to the parent, which raises
+        sock.send(b"K" + json.dumps({"counters": {}, "fault": str(e), "state": "closed"}).encode())
+        return
+    link.counters["late_commands"] = 0
+    try:   # real-time priority when allowed (root or CAP_SYS_NICE); fine without
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(50))
+    except (OSError, AttributeError):
+        pass
+    gc.collect()
+    gc.freeze()
+    status({"address": list(link.address)})
+    out = bytearray(_STATE.size)
+    buf = bytearray(_MAXMSG)
+    last = (link.state, link.fault)
+    cycles = 0
+    n = N_AXES
+    rx = link.rx
+    try:
+        while True:
+            # control messages between cycles
+            while True:
+                try:
+                    k = sock.recv_into(buf)
+                except BlockingIOError:
+                    break
+                if k == 0 or buf[0:1] == b"X":
+                    return
+                if buf[0:1] == b"R":
+                    link.restart()
+            ok = link.wait(0.02)
+            if (link.state, link.fault) != last:
+                last = (link.state, link.fault)
+                status()
+            if not ok:
+                continue
+            vals = list(rx.position) + list(rx.velocity) + list(rx.effort) + list(link.start_position) \
+                + list(link.command_position)
+            ipoc = link.pending_ipoc
+            _STATE.pack_into(out, 0, b"S", link.connection_id, link.cycles_since_last, ipoc, link.rx_time,
+                             *vals)
+            sock.send(out)
+            replied = False
+            while not replied:
+                remaining = link.rx_time + deadline - time.monotonic()
+                if remaining <= 0:
+                    break
+                if not select.select(rlist, (), (), remaining)[0]:
+                    break
+                try:
+                    k = sock.recv_into(buf)
+                except BlockingIOError:
+                    continue
+                if k == 0 or buf[0:1] == b"X":
+                    return
+                if buf[0:1] == b"R":
+                    link.restart()
+                    break
+                if buf[0:1] == b"C":
+                    c = _CMD.unpack_from(buf)
+                    if c[1] == ipoc:
+                        link.reply(np.array(c[2:2 + n]))
+                        replied = True
+            if not replied and link.pending_ipoc is not None:
+                link.counters["late_commands"] += 1
+                link.brake()
+            cycles += 1
+            if cycles % _COUNTERS_EVERY == 0:
+                status()
+    finally:
+        link.close()
+
+
+if __name__ == "__main__":
+    _child(int(sys.argv[1]), json.loads(sys.argv[2]))

@@ -1,0 +1,158 @@
+"""Robot-side RSI simulator: RSI's own stops, corrections, servo lag, fault injection (real UDP)."""
+from __future__ import annotations
+
+import json
+import os
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from etasl_ros_control.hardware.kuka_rsi.rsi_xml import RsiState, format_reply
+from etasl_ros_control.hardware.rsi_simulator import Faults, RsiSimulator
+
+pytestmark = pytest.mark.timeout(60)
+REPO = Path(__file__).resolve().parents[1]
+START = (0.0, -90.0, 90.0, 0.0, 90.0, 0.0)
+
+
+class Host:
+    """A minimal host on a real socket answering every datagram with ``answer(state)``."""
+
+    def __init__(self, mode: str, answer):
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.address = self.sock.getsockname()
+        self.mode = mode
+        self.answer = answer
+        self.state = RsiState(mode)
+        self.received = []
+        self._stop = False
+        self._th = threading.Thread(target=self._loop, daemon=True)
+        self._th.start()
+
+    def _loop(self):
+        self.sock.settimeout(0.05)
+        while not self._stop:
+            try:
+                data, addr = self.sock.recvfrom(8192)
+            except socket.timeout:
+                continue
+            except OSError:
+                return
+            self.received.append(data)
+            try:
+                ipoc = self.state.parse(data)
+            except Exception:
+                continue
+            vals = self.answer(self.state)
+            if vals is not None:
+                self.sock.sendto(format_reply(self.mode, vals, ipoc), addr)
+
+    def close(self):
+        self._stop = True
+        self._th.join(2)
+        self.sock.close()
+
+
+def run_until(sim: RsiSimulator, cond, limit_s: float = 20.0) -> None:
+    t_end = time.monotonic() + limit_s
+    while not cond() and time.monotonic() < t_end:
+        sim.run(0.05)
+
+
+@pytest.fixture
+def host_sim(request):
+    made = []
+
+    def make(mode, answer, **kw):
+        host = Host(mode, answer)
+        sim = RsiSimulator(host.address, mode=mode, **kw)
+        made.append((host, sim))
+        return host, sim
+
+    yield make
+    for host, sim in made:
+        sim.close()
+        host.close()
+
+
+def test_no_replies_stop_rsi_after_100(host_sim):
+    host, sim = host_sim("position", lambda s: None)
+    run_until(sim, lambda: sim.stopped)
+    st = sim.stats()
+    assert st["stopped"] and st["stop_reason"] == "RSI stopped: 100 late or missing replies"
+    assert st["late_or_missing"] == 100 and st["missing_replies"] == 100
+    n = len(host.received)
+    sim.run(0.05)                               # a stopped robot sends nothing
+    assert len(host.received) == n
+    # the robot's Delay element counts them
+    last = RsiState("position")
+    last.parse(host.received[-1])
+    assert last.delay == 99
+
+
+def test_correction_beyond_90_deg_trips_axiscorrmon(host_sim):
+    host, sim = host_sim("position", lambda s: (0.0, 0.0, 0.0, 0.0, 0.0, 91.0), max_late=10**9)
+    run_until(sim, lambda: sim.stopped)
+    assert sim.stop_reason.startswith("AXISCORRMON: A6 correction 91.000 deg outside +-90")
+    assert np.all(np.abs(sim.actual_deg - np.array(START)) <= 90.0)
+
+
+def test_joint_limit_trips_the_robot(host_sim):
+    host, sim = host_sim("velocity", lambda s: (0.0, 0.0, 0.0, 0.0, 0.5, 0.0), max_late=10**9)
+    run_until(sim, lambda: sim.stopped)
+    assert sim.stop_reason.startswith("software limit switch A5")
+    assert sim.actual_deg[4] <= 120.0
+
+
+def test_velocity_increments_accumulate_and_servo_lag_follows(host_sim):
+    answers = []
+
+    def answer(s):
+        answers.append(1)
+        return (0.01, 0.0, 0.0, 0.0, 0.0, -0.02) if len(answers) <= 50 else (0.0,) * 6
+
+    host, sim = host_sim("velocity", answer, servo_tau=0.02, max_late=10**9, trace=1000)
+    run_until(sim, lambda: sim.c["replies_ok"] >= 20 and sim.velocity_deg_s[0] > 0)
+    lagging = sim.actual_deg - np.array(START)
+    assert 0 < lagging[0] < sim.target_deg[0] - START[0]
+    run_until(sim, lambda: len(answers) >= 200)
+    applied = np.sum([r for _, r in sim.trace if r is not None], axis=0)
+    np.testing.assert_allclose(sim.target_deg - np.array(START), applied, atol=1e-9)
+    assert 0 < applied[0] <= 0.5 + 1e-9 and applied[5] == pytest.approx(-2 * applied[0])
+    np.testing.assert_allclose(sim.actual_deg, sim.target_deg, atol=1e-6)   # lag settled
+
+
+def test_fault_injection_is_seeded_and_counted(host_sim):
+    faults = Faults(drop_rate=0.05, duplicate_rate=0.05, reorder_rate=0.05, garbage_rate=0.05,
+                    burst_length=3, burst_period=50, seed=11)
+    counts = []
+    for _ in range(2):
+        host, sim = host_sim("velocity", lambda s: (0.0,) * 6, faults=faults, max_late=10**9)
+        sim.run(max_cycles=200)
+        st = sim.stats()
+        counts.append({k: st[k] for k in ("dropped", "garbage", "duplicated", "reordered")})
+    assert counts[0] == counts[1]
+    assert all(v > 0 for v in counts[0].values())
+    assert counts[0]["dropped"] >= 3 * 3
+
+
+def test_cli_no_ros_runs_for_a_duration_and_prints_stats():
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as host:
+        host.bind(("127.0.0.1", 0))
+        env = dict(os.environ, PYTHONPATH=str(REPO / "src"))
+        out = subprocess.run(
+            [sys.executable, str(REPO / "scripts" / "kuka_rsi_simulator"), "--no-ros", "--port",
+             str(host.getsockname()[1]), "--mode", "position", "--duration", "0.2", "--drop-rate", "0.5"],
+            env=env, capture_output=True, text=True, timeout=30)
+        assert out.returncode == 0, out.stderr
+        st = json.loads(out.stdout.strip().splitlines()[-1])
+        assert st["mode"] == "position" and st["cycles"] > 0 and st["dropped"] > 0
+        host.settimeout(1.0)
+        assert b"<ASPos" in host.recv(8192)
