@@ -97,6 +97,10 @@ class LimitEnforcer:
         hw = self.hw
         self._refresh()
         cmd = hw.velocity_command
+        sent = getattr(hw, "last_command_velocity", None)
+        if sent is not None:
+            # the driver may have sent its own braking step in a late cycle: saturate from what went out
+            self.sat.prev[:] = sent
         prev = self.sat.prev
         brake = self._all if self.hold else self._free
         if brake.any():
@@ -261,9 +265,6 @@ class ControlLoop:
         """Monotonic time the cycle began: the hardware's (integrator deadline, RSI datagram receipt)."""
         hw = self.hw
         t = getattr(hw, "cycle_start", None)
-        if t is None:
-            link = getattr(hw, "_link", None)      # KukaRsiHW: receipt time of the robot's datagram
-            t = getattr(link, "rx_time", None)
         return t if t else _time.monotonic()
 
     def run(self, should_stop: Callable[[], bool] = lambda: False, max_cycles: Optional[int] = None) -> None:

@@ -437,6 +437,10 @@ class EtaslController(ControllerBase):
             n = self._cycle - self._fire_cycle
             self.stats["monitor_switch_cycles_max"] = max(self.stats["monitor_switch_cycles_max"], n)
             self._pending_switch_version = -1
+        sent = getattr(self._hw, "last_command_velocity", None)
+        if sent is not None and self.iface == VELOCITY_JOINT_INTERFACE:
+            # the driver may have braked on its own in a late cycle: continue from what was sent
+            s.qdot[:] = sent[self._idx]
         status = s.update(q, time)
         if status == 2:   # FAILED: qdot already brakes
             self.stats["solver_failures"] += 1

@@ -212,6 +212,7 @@ class VelocityJointSaturation:
             bad = [n for n, v in zip(limits.names, limits.max_velocity) if not np.isfinite(v)]
             raise JointLimitsError(f"velocity saturation needs a velocity limit for every joint; missing: {bad}")
         self.vmax = limits.max_velocity.copy()
+        self._neg_vmax = -self.vmax
         self.amax = limits.max_acceleration.copy()
         self.prev = np.zeros(len(limits.names))
         self.event_tol = event_tol
@@ -231,7 +232,7 @@ class VelocityJointSaturation:
         np.multiply(self.amax, dt, out=self._lo)
         np.add(self.prev, self._lo, out=self._hi)
         np.subtract(self.prev, self._lo, out=self._lo)
-        np.maximum(self._lo, -self.vmax, out=self._lo)
+        np.maximum(self._lo, self._neg_vmax, out=self._lo)
         np.minimum(self._hi, self.vmax, out=self._hi)
         changed = int(np.count_nonzero((cmd < self._lo - self.event_tol) | (cmd > self._hi + self.event_tol)))
         np.clip(cmd, self._lo, self._hi, out=cmd)

@@ -123,6 +123,11 @@ class RsiLink:
 
     # state ------------------------------------------------------------
     @property
+    def last_command(self) -> np.ndarray:
+        """Velocity of the last reply sent [rad/s]: the controller's command or a braking step."""
+        return self.saturation.prev
+
+    @property
     def address(self) -> tuple[str, int]:
         """Bound (host, port) of the socket."""
         return self.udp.address

@@ -132,6 +132,12 @@ class KukaRsiHW(RobotHW):
         return self._link.command_position
 
     @property
+    def last_command_velocity(self) -> np.ndarray:
+        """Velocity [rad/s] of the last reply actually sent: the controller's command, or the
+        braking step the driver sent when the controller was late. Controllers continue from it."""
+        return self._link.last_command
+
+    @property
     def cycle_start(self) -> float:
         """``time.monotonic()`` at which the robot's current datagram arrived [s] (the cycle's start)."""
         return self._link.rx_time

@@ -35,8 +35,8 @@ import numpy as np
 from ...exceptions import HardwareInterfaceError
 from .rsi_xml import N_AXES
 
-# state: type, pad, connection id, cycles since last, ipoc, receipt time, 5 x 6 doubles
-_STATE = struct.Struct("<cxxxiiqd%dd" % (5 * N_AXES))
+# state: type, pad, connection id, cycles since last, ipoc, receipt time, 6 x 6 doubles
+_STATE = struct.Struct("<cxxxiiqd%dd" % (6 * N_AXES))
 _CMD = struct.Struct("<cxxxxxxxq%dd" % N_AXES)
 _MAXMSG = 65536
 _COUNTERS_EVERY = 50
@@ -83,6 +83,8 @@ class RsiProcessLink:
         self.rx = _RxView()
         self.start_position = np.zeros(N_AXES)
         self.command_position = np.zeros(N_AXES)
+        #: velocity of the last reply the child actually sent [rad/s] (the parent's command or its braking step)
+        self.last_command = np.zeros(N_AXES)
         self.address: tuple[str, int] = ("", 0)
         #: time.monotonic() at which the child received the current datagram [s]
         self.rx_time = 0.0
@@ -123,6 +125,7 @@ class RsiProcessLink:
         self.rx.effort[:] = a[2 * n:3 * n]
         self.start_position[:] = a[3 * n:4 * n]
         self.command_position[:] = a[4 * n:5 * n]
+        self.last_command[:] = a[5 * n:6 * n]
 
     def wait(self, timeout: float) -> bool:
         """Next cycle's state from the child (the newest if several queued); False on timeout."""
@@ -243,7 +246,7 @@ def _child(fd: int, cfg: dict) -> None:
             if not ok:
                 continue
             vals = list(rx.position) + list(rx.velocity) + list(rx.effort) + list(link.start_position) \
-                + list(link.command_position)
+                + list(link.command_position) + list(link.last_command)
             ipoc = link.pending_ipoc
             _STATE.pack_into(out, 0, b"S", link.connection_id, link.cycles_since_last, ipoc, link.rx_time,
                              *vals)
