@@ -72,13 +72,18 @@ def main(argv: list[str] | None = None) -> int:
         rep = json.load(fh)
     pegs = rep.get("pegs", [])
     ok = sum(1 for p in pegs if p.get("inserted") is True)
+    def f(v, spec):
+        return format(v, spec) if isinstance(v, (int, float)) else "-"
     print("\n=== peg-in-hole (simulated) ===")
+    print(f"  outcome: {rep.get('outcome')} {rep.get('reason', '')}")
     for i, p in enumerate(pegs, 1):
-        print(f"  peg {i}: inserted={p.get('inserted')} time {p.get('time_s', float('nan')):.1f} s, "
-              f"lateral {p.get('lateral_error_mm', float('nan')):.4f} mm, depth {p.get('depth_error_mm', float('nan')):.4f} mm, "
-              f"max force {p.get('max_force_n', float('nan')):.1f} N, retries {p.get('retries')}")
+        print(f"  peg {i}: inserted={p.get('inserted')} time {f(p.get('time_s'), '.1f')} s, "
+              f"lateral {f(p.get('lateral_error_mm'), '.4f')} mm, depth {f(p.get('depth_error_mm'), '.4f')} mm, "
+              f"max force {f(p.get('max_force_n'), '.1f')} N, retries {p.get('retries')}")
     mk, lb = rep.get("makespan_s"), rep.get("lower_bound_s")
-    print(f"  inserted {ok}/{len(pegs)}; makespan {mk:.1f} s (lower bound {lb:.1f} s, ratio {mk / lb:.2f}); "
+    ratio = mk / lb if isinstance(mk, (int, float)) and lb else None
+    print(f"  inserted {ok}/{len(pegs)}; makespan {f(mk, '.1f')} s (lower bound {f(lb, '.1f')} s, "
+          f"ratio {f(ratio, '.2f')}); "
           f"limit violations {rep.get('limit_violations')}, saturation events {rep.get('saturation_events')}, "
           f"late RSI replies {rep.get('late_rsi_replies')}")
     print(f"  report: {REPORT}")
