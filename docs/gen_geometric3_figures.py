@@ -146,7 +146,11 @@ Coincident_plane_plane(context=ctx, point_a=p_top, dir_a=z_top, point_b=p_flange
   `(p, w)` (point, unit direction), a plane `(p, n)` (point, unit normal), a cylinder its axis line and
   `r` [m], a sphere `center` and `r` [m]. Distances [m], angles [rad].
 - Common arguments: `context`, `name` (optional), `K` [1/s] (optional), `weight` (default 1),
-  `priority` (1 hard, 2 soft; default 2). Keyword arguments only. Missing or unknown arguments,
+  `priority` (1 hard, 2 soft; default 2); optional pass-through arguments `controller`
+  (`proportional` | `proportional_saturated` | `time_optimal`; default the solver's), `max_velocity` and
+  `max_acceleration` (caps of the saturated / time-optimal laws, in the rows' unit per s and per s^2: m/s
+  for position rows, 1/s for the unitless alignment rows), forwarded unchanged to `ctx.constraint` for every
+  row the mate adds. Keyword arguments only. Missing or unknown arguments,
   positional arguments, a zero-length constant direction, `r <= 0`, a non-Vector expression or a
   `Point` given as a direction (and a `Direction` given as a point) raise `TaskDefinitionError` naming the
   function and the argument and showing the call template. (Deviation from the thesis: extra

@@ -587,3 +587,50 @@ def test_geometric3_kr6_concentric_and_distance_converge():
     assert d_point_line(p, hole, axis) < TOL
     assert abs(axis @ (p - hole) + 0.05) < TOL
     assert s.stats["failed_solves"] == 0
+
+
+def test_geometric3_time_optimal_pass_through_rows_and_convergence():
+    """controller / max_velocity / max_acceleration reach every row of the mate, and the mate still converges."""
+    rng = np.random.default_rng(seed("time_optimal", "Concentric"))
+    ctx = TaskContext([])
+    body = free_body(ctx, p0=rng.uniform(-0.5, 0.5, 3), R0=random_rotation(rng))
+    kw = example_arguments("Concentric", rng, body, "b", {"alignment": ALIGNED})
+    m = g3.Concentric(context=ctx, name="axis", controller="time_optimal", max_velocity=0.5,
+                      max_acceleration=4.0, K=50.0, **kw)
+    d = g3.Distance_point_plane(context=ctx, name="depth", point_a=kw["point_b"], point_b=kw["point_a"],
+                                dir_b=kw["dir_a"], distance=0.05, side=ALIGNED, controller="time_optimal",
+                                max_velocity=0.5, max_acceleration=4.0)
+    rows = [ctx.rows[i] for i in list(m.rows) + list(d.rows)]
+    assert len(rows) == 7
+    assert all(r.controller == "time_optimal" and r.max_velocity == 0.5 and r.max_acceleration == 4.0
+               for r in rows)
+    # without the pass-through the rows keep the solver defaults
+    ctx2 = TaskContext([])
+    m2 = g3.Concentric(context=ctx2, **LINE)
+    assert all(ctx2.rows[i].controller is None and ctx2.rows[i].max_velocity is None for i in m2.rows)
+    fsyms = ca.vertcat(*[f.sym for f in ctx.features])
+    ents = ca.Function("e", [fsyms], [kw["point_b"].sx, kw["dir_b"].sx])
+    s = TaskSolver(ctx, NO_JOINTS, DT, SolverConfig(K=50.0, codegen=False))
+    s.start(E0, 0.0)
+    for i in range(1500):
+        s.update(E0, DT * (i + 1))
+        if np.max(np.abs(s.row_values)) < 1e-11:
+            break
+    pb, db = (np.array(x).reshape(3) for x in ents(s.features))
+    pa, da = np.asarray(ca.DM(kw["point_a"].sx)).reshape(3), np.asarray(ca.DM(kw["dir_a"].sx)).reshape(3)
+    assert max(geometry_errors("Concentric", {"point_a": pa, "dir_a": da, "point_b": pb, "dir_b": db},
+                               1.0, 1.0)) < TOL
+    assert abs(da @ (pb - pa) - 0.05) < TOL
+    assert s.stats["failed_solves"] == 0
+
+
+@pytest.mark.parametrize("kw, pattern", [
+    (dict(controller="bang_bang"), r"controller 'bang_bang' unknown"),
+    (dict(controller=3), r"Concentric: argument 'controller'"),
+    (dict(max_velocity=-1.0), r"Concentric: argument 'max_velocity'"),
+    (dict(max_acceleration="fast"), r"Concentric: argument 'max_acceleration'"),
+    (dict(max_speed=1.0), r"Concentric: unknown argument 'max_speed'"),
+])
+def test_geometric3_pass_through_arguments_are_checked(kw, pattern):
+    with pytest.raises(TaskDefinitionError, match=pattern):
+        g3.Concentric(context=_ctx(), **LINE, **kw)

@@ -36,6 +36,25 @@ def test_task_declares_the_interface(solver_limits):
     assert hard == ["gripper_above_table"]
 
 
+def test_motion_rows_are_geometric3_mates_with_the_time_optimal_law(solver_limits):
+    s, _ = solver_limits
+    by_group: dict[str, list] = {}
+    for r in s.ctx.rows:
+        by_group.setdefault(r.group, []).append(r)
+    for i in (1, 2):
+        for g in ("pickup_lineup", "pickup_closein", "lift", "insertion_lineup", "insert", "retract"):
+            rows = [r for r in by_group[f"global.{g}_{i}"] if not r.name.endswith("_force_limit")]
+            names = sorted(r.name for r in rows)
+            axial = f"{g}_{i}.plane.plane" if g == "pickup_closein" else f"{g}_{i}.plane.distance"
+            # Concentric: 3 alignment rows (Gibbs vector) + 3 projection rows; one point-plane row
+            assert names == sorted([f"{g}_{i}.concentric.align[{k}]" for k in range(3)]
+                                   + [f"{g}_{i}.concentric.axis[{k}]" for k in range(3)] + [axial])
+            assert all(r.controller == "time_optimal" and r.max_velocity > 0 and r.max_acceleration > 0
+                       for r in rows)
+        force = [r for r in by_group[f"global.insert_{i}"] if r.name.endswith("_force_limit")]
+        assert len(force) == 1 and not force[0].equality
+
+
 def test_hole_outputs_follow_the_block_input(solver_limits):
     s, _ = solver_limits
     s.start(HOME, 0.0)

@@ -13,33 +13,62 @@ Frames (all in ``base_link``):
     * ``block_frame`` (input): bar frame (top face at one end, x along the bar,
       z up); hole i = block * T_bar_hole_i (entry centre, z into the hole).
 
-Groups (``global.`` prefix) and the e_event payload their monitor publishes
-(the payload is also the activate command the engine applies in that cycle):
+Groups (``global.`` prefix), the geometric3 mates that make their motion rows
+and the e_event payload their monitor publishes (the payload is also the
+activate command the engine applies in that cycle). Every Cartesian group is
+``place()``: ``Concentric`` (tip line (``p_tip``, tip z) onto the peg/hole
+axis, ``alignment=ALIGNED``: tip z along the peg frame's z, resp. along the
+hole's z into the hole) plus the axial position as a point-plane mate on the
+plane through the peg tip / hole entry whose normal is that axis
+(``Distance_point_plane`` with the standoff as distance, ``side=ANTI_ALIGNED``
+= before the tip / entry, ``ALIGNED`` = into the hole; ``Coincident_point_plane``
+for standoff 0):
 
-==================== ======================================================= =====================================
-group                motion                                                  monitor payload when done
-==================== ======================================================= =====================================
-pickup_lineup_i      tip ``pickup_height`` above peg i, axes aligned          ``-global.pickup_lineup_i +global.pickup_closein_i``
-pickup_closein_i     tip onto peg i's tip (grasp pose)                       ``-global.pickup_closein_i +global.hold``
-lift_i               straight up to ``lift_height`` above the grasp pose     ``-global.lift_i +global.insertion_lineup_i``
-insertion_lineup_i   tip ``approach_height`` above hole i, axes aligned      ``-global.insertion_lineup_i +global.insert_i``
-insert_i             along the hole axis to ``depth_target``, force-capped   ``-global.insert_i +global.hold`` (depth reached)
-                                                                             ``-global.insert_i +global.insertion_lineup_i``
-                                                                             (force cap: back to line-up = retry)
-retract_i            up the hole axis to ``retract_height`` above the entry ``-global.retract_i +global.pickup_lineup_<i+1>``
-                                                                             (i = 5: ``-global.retract_5 +global.home``)
-home                 joints to (0, -90, 90, 0, 90, 0) deg                    ``-global.home +global.hold``
-hold                 keep the tip frame latched at activation                (none)
-==================== ======================================================= =====================================
+==================== ============================================================ =====================================
+group                motion (mates; monitor helper)                               monitor payload when done
+==================== ============================================================ =====================================
+pickup_lineup_i      tip ``pickup_height`` above peg i, axes aligned:             ``-global.pickup_lineup_i +global.pickup_closein_i``
+                     Concentric + Distance_point_plane (ANTI_ALIGNED);
+                     ``distance_point_point`` < ``via_tol``
+pickup_closein_i     tip onto peg i's tip (grasp pose): Concentric +              ``-global.pickup_closein_i +global.hold``
+                     Coincident_point_plane; ``distance_point_point`` < ``grasp_tol``
+lift_i               straight up to ``lift_height`` above the grasp pose:         ``-global.lift_i +global.insertion_lineup_i``
+                     Concentric + Distance_point_plane (ANTI_ALIGNED); as above
+insertion_lineup_i   tip ``approach_height`` above hole i, axes aligned:          ``-global.insertion_lineup_i +global.insert_i``
+                     Concentric + Distance_point_plane (ANTI_ALIGNED);
+                     ``distance_point_line``, ``distance_point_plane``,
+                     ``angle_line_line`` each under its tolerance
+insert_i             along the hole axis to ``depth_target``, force-capped:       ``-global.insert_i +global.hold`` (depth reached)
+                     Concentric (weight ``insert_lateral_weight``) +              ``-global.insert_i +global.insertion_lineup_i``
+                     Distance_point_plane (ALIGNED, ``insert_vmax``);             (force cap: back to line-up = retry)
+                     ``distance_point_plane`` < ``depth_tol``
+retract_i            up the hole axis to ``retract_height`` above the entry:      ``-global.retract_i +global.pickup_lineup_<i+1>``
+                     Concentric + Distance_point_plane (ANTI_ALIGNED)             (i = 5: ``-global.retract_5 +global.home``)
+home                 joints to (0, -90, 90, 0, 90, 0) deg (joint rows, no mate)   ``-global.home +global.hold``
+hold                 keep the tip frame latched at activation (one Frame row      (none)
+                     set: a full 6-DOF latch is not a mate relation)
+==================== ============================================================ =====================================
+
+The hard ``gripper_above_table`` inequality is the ``signed_distance_point_plane``
+of link ``ee`` from the table-top plane (normal +z), >= ``gripper_clearance``.
 
 The sequence (``etasl_ros_control.sequence.peg``) closes/opens the gripper
 while ``hold`` is active and then activates ``-global.hold +global.lift_i`` /
 ``-global.hold +global.retract_i``.
 
-Control laws: every Cartesian row uses the solver's ``time_optimal`` law
-(sign(e) min(vmax, K|e|, sqrt(2 amax |e|))) with a Cartesian speed cap above
-what the joints can do, so the in-QP joint velocity/acceleration limits
-(Listing 7.1) set the pace; ``K`` is high so the exponential tail is short.
+Control laws: every mate row uses the solver's ``time_optimal`` law
+(sign(e) min(vmax, K|e|, sqrt(2 amax |e|))), passed through geometric3's
+``controller`` / ``max_velocity`` / ``max_acceleration``, with a Cartesian
+speed cap above what the joints can do, so the in-QP joint velocity/acceleration
+limits (Listing 7.1) set the pace; ``K`` is high so the exponential tail is
+short. One Concentric has one cap for its position rows [m/s, m/s^2] and its
+alignment rows (Gibbs vector, |g| = tan(theta/2), so vmax = 1.0 /s, amax = 3.0
+/s^2 on g is 2 rad/s, 6 rad/s^2 on the angle: the old separate rotation caps).
+Concentric's lateral rows are the 3-row (rank 2) projection across the axis;
+during ``insert_i`` its weight (``insert_lateral_weight`` = 200, it also weighs
+the alignment rows) makes the axial row yield while the joints accelerate, which
+keeps the lateral error at the entry plane <= 0.003 mm (noise off; 50, the
+value of the former separate lateral rows, gave 0.006 mm).
 The ``speed`` input scales every K (the original's "speed multiplies the
 gains"); the caps vmax/amax are compile-time constants of the solver.
 
@@ -59,6 +88,9 @@ import casadi as _ca
 
 from etasl_ros_control.devices.peg_geometry import invert_transform as _inv_T, load_layout as _load_layout
 from etasl_ros_control.expressions.types import Rotation as _Rotation
+from etasl_ros_control.geometric3 import (ALIGNED, ANTI_ALIGNED, Coincident_point_plane, Concentric,
+                                          Distance_point_plane, angle_line_line, distance_point_line,
+                                          distance_point_plane, distance_point_point, signed_distance_point_plane)
 
 DEFAULTS = {
     "layout": None,               # peg_layout.yaml path (None: package default)
@@ -70,20 +102,19 @@ DEFAULTS = {
     "retract_height": 0.02,       # [m] tip above the hole entry after retract
     "gripper_clearance": 0.06,    # [m] hard lower bound of link ee above the table top
     "K": 40.0,                    # [1/s] gain of the linear tail (times speed)
-    "vmax": 1.0,                  # [m/s] Cartesian cap (above the joints' capability)
-    "amax": 3.0,                  # [m/s^2] Cartesian deceleration of the time-optimal law
-    "vmax_rot": 2.0, "amax_rot": 6.0,        # [rad/s], [rad/s^2] orientation rows
+    "vmax": 1.0,                  # [m/s] Cartesian cap (above the joints' capability); [1/s] on the Gibbs rows
+    "amax": 3.0,                  # [m/s^2] deceleration of the time-optimal law; [1/s^2] on the Gibbs rows
     "insert_vmax": 0.15,          # [m/s] axial speed while inserting
     "insert_amax": 2.0,           # [m/s^2]
-    "insert_lateral_weight": 50.0,  # lateral rows outweigh the axial one while the joints accelerate
+    "insert_lateral_weight": 200.0,  # Concentric outweighs the axial row while the joints accelerate
     "home_deg": [0.0, -90.0, 90.0, 0.0, 90.0, 0.0],
     "joint_vmax": 1.1, "joint_amax": 9.0,    # home law caps [rad/s], [rad/s^2] (QP limits bind first)
     # monitor thresholds
     "via_tol": 0.003,             # [m] via points (line-ups, lift, retract) blend into the next group
     "grasp_tol": 5e-6,            # [m] close-in done (the peg is held where the fingers close)
-    "lineup_lateral_tol": 3e-6,   # [m] insertion line-up: lateral
+    "lineup_lateral_tol": 3e-6,   # [m] insertion line-up: distance of the tip from the hole axis
     "lineup_axial_tol": 5e-4,     # [m] insertion line-up: along the hole axis
-    "lineup_tilt_tol": 2e-5,      # [rad] insertion line-up: axis misalignment (row value)
+    "lineup_tilt_tol": 2e-5,      # [rad] insertion line-up: angle between tip and hole axes
     "depth_tol": 1e-5,            # [m] insert done
     "home_tol": 1e-3,             # [rad]
     # force
@@ -115,6 +146,7 @@ else:
 T_tip = robot.frame("peg_tip", "base_link")
 T_ee = robot.frame("ee", "base_link")
 T_ft = robot.frame("ft_frame", "base_link")
+p_tip, z_tip = origin(T_tip), unit_z(rotation(T_tip))
 q = ctx.robot_variables
 
 # inputs -------------------------------------------------------------------
@@ -141,36 +173,36 @@ def _max(*xs):
     return m
 
 
-def place(name, goal_p, goal_R, lat_v=None, ax_v=None, ax_a=None, ax_K=None, lat_w=1.0):
-    """Rows: tip position onto goal_p (lateral x/y and axial z of goal_R), tip z along goal z.
+def _mate_kw(vmax=None, amax=None):
+    """Common mate arguments: gain, time-optimal law and its caps (vmax [unit/s], amax [unit/s^2])."""
+    return dict(context=ctx, K=K, controller="time_optimal", max_velocity=P["vmax"] if vmax is None else vmax,
+                max_acceleration=P["amax"] if amax is None else amax)
 
-    Returns (e_x, e_y, e_z, r_x, r_y): the row expressions [m, -] for monitors.
+
+def place(name, ref_p, axis, standoff, axial_vmax=None, axial_amax=None, weight=1.0):
+    """Mates: tip axis concentric with the axis through ``ref_p``, tip ``standoff`` [m] along ``axis``.
+
+    ``Concentric`` (tip z ALIGNED with ``axis``, tip on the line (ref_p, axis)) and, for the axial
+    position, ``Distance_point_plane`` from the plane through ``ref_p`` with normal ``axis``
+    (side ALIGNED for standoff > 0, i.e. in the axis direction, ANTI_ALIGNED for < 0) or
+    ``Coincident_point_plane`` for standoff 0. Returns the goal point [m] (base frame).
     """
-    xg, yg, zg = unit_x(goal_R), unit_y(goal_R), unit_z(goal_R)
-    e = origin(T_tip) - goal_p
-    ex, ey, ez = dot(e, xg), dot(e, yg), dot(e, zg)
-    R = rotation(T_tip)
-    rx, ry = dot(unit_x(R), zg), dot(unit_y(R), zg)
-    lv = P["vmax"] if lat_v is None else lat_v
-    for lbl, x in (("x", ex), ("y", ey)):
-        ctx.constraint(name=f"{name}_lat_{lbl}", expr=x, target=0.0, K=K, weight=lat_w,
-                       controller="time_optimal", max_velocity=lv, max_acceleration=P["amax"])
-    ctx.constraint(name=f"{name}_axial", expr=ez, target=0.0, K=K if ax_K is None else ax_K, weight=1.0,
-                   controller="time_optimal", max_velocity=P["vmax"] if ax_v is None else ax_v,
-                   max_acceleration=P["amax"] if ax_a is None else ax_a)
-    for lbl, x in (("x", rx), ("y", ry)):
-        ctx.constraint(name=f"{name}_axis_{lbl}", expr=x, target=0.0, K=K, weight=0.5,
-                       controller="time_optimal", max_velocity=P["vmax_rot"], max_acceleration=P["amax_rot"])
-    return ex, ey, ez, rx, ry
-
-
-def dist3(ex, ey, ez):
-    return sqrt(ex * ex + ey * ey + ez * ez + 1e-18)
+    Concentric(name=f"{name}.concentric", weight=weight, point_a=ref_p, dir_a=axis, point_b=p_tip, dir_b=z_tip,
+               alignment=ALIGNED, **_mate_kw())
+    kw = _mate_kw(axial_vmax, axial_amax)
+    if standoff == 0.0:
+        Coincident_point_plane(name=f"{name}.plane", point_a=p_tip, point_b=ref_p, dir_b=axis, **kw)
+    else:
+        Distance_point_plane(name=f"{name}.plane", point_a=p_tip, point_b=ref_p, dir_b=axis,
+                             distance=abs(standoff), side=ALIGNED if standoff > 0 else ANTI_ALIGNED, **kw)
+    return ref_p + axis * standoff
 
 
 # global: gripper above the table (hard) ----------------------------------------
-ctx.constraint(name="gripper_above_table", expr=coord_z(origin(T_ee)),
-               target_lower=layout.table_top_z + P["gripper_clearance"], priority=1, K=10.0)
+ctx.constraint(name="gripper_above_table",
+               expr=signed_distance_point_plane(origin(T_ee), vector(0.0, 0.0, layout.table_top_z),
+                                                vector(0.0, 0.0, 1.0)),
+               target_lower=P["gripper_clearance"], priority=1, K=10.0)
 
 # hold: keep the tip frame latched at activation ---------------------------------
 with ctx.group("hold"):
@@ -183,39 +215,38 @@ with ctx.group("hold"):
 
 for i in range(1, N + 1):
     Pg = peg_frames[i - 1]
-    Rp, pp = rotation(Pg), origin(Pg)
-    zp = unit_z(Rp)
+    pp, zp = origin(Pg), unit_z(rotation(Pg))
     H = hole_frames[i - 1]
-    Rh, ph = rotation(H), origin(H)
-    zh = unit_z(Rh)
+    ph, zh = origin(H), unit_z(rotation(H))
     nxt = f"pickup_lineup_{i + 1}" if i < N else "home"
 
     with ctx.group(f"pickup_lineup_{i}"):
-        ex, ey, ez, _, _ = place(f"pickup_lineup_{i}", pp - zp * P["pickup_height"], Rp)
-        ctx.monitor(name=f"pickup_lineup_{i}_done", expr=dist3(ex, ey, ez), lower=P["via_tol"],
+        goal = place(f"pickup_lineup_{i}", pp, zp, -P["pickup_height"])
+        ctx.monitor(name=f"pickup_lineup_{i}_done", expr=distance_point_point(p_tip, goal), lower=P["via_tol"],
                     actionname="exit", argument=f"-global.pickup_lineup_{i} +global.pickup_closein_{i}")
 
     with ctx.group(f"pickup_closein_{i}"):
-        ex, ey, ez, _, _ = place(f"pickup_closein_{i}", pp, Rp)
-        ctx.monitor(name=f"pickup_closein_{i}_done", expr=dist3(ex, ey, ez), lower=P["grasp_tol"],
+        goal = place(f"pickup_closein_{i}", pp, zp, 0.0)
+        ctx.monitor(name=f"pickup_closein_{i}_done", expr=distance_point_point(p_tip, goal),
+                    lower=P["grasp_tol"],
                     actionname="exit", argument=f"-global.pickup_closein_{i} +global.hold")
 
     with ctx.group(f"lift_{i}"):
-        ex, ey, ez, _, _ = place(f"lift_{i}", pp - zp * P["lift_height"], Rp)
-        ctx.monitor(name=f"lift_{i}_done", expr=dist3(ex, ey, ez), lower=P["via_tol"],
+        goal = place(f"lift_{i}", pp, zp, -P["lift_height"])
+        ctx.monitor(name=f"lift_{i}_done", expr=distance_point_point(p_tip, goal), lower=P["via_tol"],
                     actionname="exit", argument=f"-global.lift_{i} +global.insertion_lineup_{i}")
 
     with ctx.group(f"insertion_lineup_{i}"):
-        ex, ey, ez, rx, ry = place(f"insertion_lineup_{i}", ph - zh * P["approach_height"], Rh)
-        score = _max(abs_(ex) / P["lineup_lateral_tol"], abs_(ey) / P["lineup_lateral_tol"],
-                     abs_(ez) / P["lineup_axial_tol"], abs_(rx) / P["lineup_tilt_tol"],
-                     abs_(ry) / P["lineup_tilt_tol"])
+        goal = place(f"insertion_lineup_{i}", ph, zh, -P["approach_height"])
+        score = _max(distance_point_line(p_tip, ph, zh) / P["lineup_lateral_tol"],
+                     distance_point_plane(p_tip, goal, zh) / P["lineup_axial_tol"],
+                     angle_line_line(z_tip, zh) / P["lineup_tilt_tol"])
         ctx.monitor(name=f"insertion_lineup_{i}_done", expr=score, lower=1.0,
                     actionname="exit", argument=f"-global.insertion_lineup_{i} +global.insert_{i}")
 
     with ctx.group(f"insert_{i}"):
-        ex, ey, ez, _, _ = place(f"insert_{i}", ph + zh * depth_target, Rh, ax_v=P["insert_vmax"],
-                                 ax_a=P["insert_amax"], lat_w=P["insert_lateral_weight"])
+        goal = place(f"insert_{i}", ph, zh, depth_target, axial_vmax=P["insert_vmax"], axial_amax=P["insert_amax"],
+                     weight=P["insert_lateral_weight"])
         # axial load on the tool [N], >0 when pushing in: bias latched at activation, gravity compensated
         R_ft = rotation(T_ft)
         g_ft = transpose(R_ft) * vector(0.0, 0.0, -9.81 * P["payload_mass"])   # payload weight in ft_frame
@@ -223,17 +254,17 @@ for i in range(1, N + 1):
         fz_bias = ctx.latch(fz_meas)
         gz_bias = ctx.latch(coord_z(g_ft))
         f_ax = -(fz_meas - fz_bias) + (coord_z(g_ft) - gz_bias)
-        depth = dot(origin(T_tip) - ph, zh)
+        depth = signed_distance_point_plane(p_tip, ph, zh)
         ctx.constraint(name=f"insert_{i}_force_limit", model=depth * P["contact_stiffness"], meas=f_ax,
                        target_upper=P["force_limit"], K=P["K_force"], weight=10.0)
-        ctx.monitor(name=f"insert_{i}_done", expr=abs_(ez), lower=P["depth_tol"],
+        ctx.monitor(name=f"insert_{i}_done", expr=distance_point_plane(p_tip, goal, zh), lower=P["depth_tol"],
                     actionname="exit", argument=f"-global.insert_{i} +global.hold")
         ctx.monitor(name=f"insert_{i}_force_cap", expr=f_ax, upper=P["force_cap"],
                     actionname="exit", argument=f"-global.insert_{i} +global.insertion_lineup_{i}")
 
     with ctx.group(f"retract_{i}"):
-        ex, ey, ez, _, _ = place(f"retract_{i}", ph - zh * P["retract_height"], Rh)
-        ctx.monitor(name=f"retract_{i}_done", expr=dist3(ex, ey, ez), lower=P["via_tol"],
+        goal = place(f"retract_{i}", ph, zh, -P["retract_height"])
+        ctx.monitor(name=f"retract_{i}_done", expr=distance_point_point(p_tip, goal), lower=P["via_tol"],
                     actionname="exit", argument=f"-global.retract_{i} +global.{nxt}")
 
 with ctx.group("home"):

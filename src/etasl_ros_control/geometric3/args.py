@@ -33,7 +33,7 @@ from ..exceptions import TaskDefinitionError
 from ..expressions import Expr, Scalar, Vector
 
 __all__ = ["ALIGNED", "ANTI_ALIGNED", "CLOSEST", "ALIGNMENT_NAMES", "Point", "Direction", "ArgSpec",
-           "check_vector", "check_value", "check_alignment", "parse_arguments"]
+           "check_vector", "check_value", "check_alignment", "parse_arguments", "PASS_THROUGH"]
 
 ALIGNED = 0
 ANTI_ALIGNED = 1
@@ -98,7 +98,16 @@ COMMON_ARGS = (
     ArgSpec("K", "K", "feedback gain [1/s] [optional, controller default]", False, None),
     ArgSpec("weight", "weight", "weight of the soft rows [optional, default 1]", False, 1.0),
     ArgSpec("priority", "priority", "1 (hard) or 2 (soft) [default 2]", False, 2),
+    ArgSpec("controller", "controller", "control law of every row: proportional | proportional_saturated | "
+            "time_optimal [optional, solver default]", False, None),
+    ArgSpec("max_velocity", "max_velocity", "speed cap of the saturated/time-optimal law, in the rows' unit "
+            "per s [optional, solver default]", False, None),
+    ArgSpec("max_acceleration", "max_acceleration", "deceleration of the time-optimal law, in the rows' unit "
+            "per s^2 [optional, solver default]", False, None),
 )
+
+#: common arguments passed unchanged to ``TaskContext.constraint`` for every row of a mate
+PASS_THROUGH = ("controller", "max_velocity", "max_acceleration")
 
 
 def usage(fname: str, specs: Sequence[ArgSpec]) -> str:
@@ -198,7 +207,8 @@ def parse_arguments(fname: str, args: tuple, kwargs: Mapping[str, Any],
 
     Returns:
         dict of checked values: Vectors for points/directions, (Scalar, const)
-        for values, int codes for alignments, plus the common arguments.
+        for values, int codes for alignments, plus the common arguments
+        (``controller``, ``max_velocity``, ``max_acceleration`` None when not given).
 
     Raises:
         TaskDefinitionError: positional arguments, a missing or an unknown
@@ -236,6 +246,16 @@ def parse_arguments(fname: str, args: tuple, kwargs: Mapping[str, Any],
     if isinstance(pr, bool) or pr not in (0, 1, 2):
         raise TaskDefinitionError(f"{fname}: argument 'priority' must be 1 (hard) or 2 (soft), got {pr!r}")
     out["priority"] = int(pr)
+    for k in PASS_THROUGH:
+        out[k] = kwargs.get(k)
+    if out["controller"] is not None and not isinstance(out["controller"], str):
+        raise TaskDefinitionError(f"{fname}: argument 'controller' must be a string, "
+                                  f"got {type(out['controller']).__name__}")
+    for k in ("max_velocity", "max_acceleration"):
+        x = out[k]
+        if x is not None and (isinstance(x, bool) or not isinstance(x, numbers.Real) or not math.isfinite(x)
+                              or not x > 0):
+            raise TaskDefinitionError(f"{fname}: argument '{k}' must be a number > 0, got {x!r}")
     for s in specs:
         x = kwargs.get(s.name)
         if x is None:

@@ -7,7 +7,13 @@ Every function takes keyword arguments only, as in the thesis's Lua::
 
 Common arguments: ``context`` (TaskContext), ``name`` (label, optional),
 ``K`` [1/s] (optional), ``weight`` (default 1), ``priority`` (1 hard, 2
-soft; default 2). Geometric arguments: points [m] and unit directions as
+soft; default 2). Optional pass-through arguments, forwarded unchanged to
+``ctx.constraint`` for every row the mate adds: ``controller``
+(``proportional`` | ``proportional_saturated`` | ``time_optimal``; default
+the solver's), ``max_velocity`` and ``max_acceleration`` (caps of the
+saturated / time-optimal laws, in the rows' unit per s and per s^2: m/s for
+position rows, 1/s for the unitless alignment rows). Any other argument
+raises TaskDefinitionError. Geometric arguments: points [m] and unit directions as
 Vector expressions, all in one common frame; ``r``, ``distance`` [m];
 ``angle`` [rad]; ``alignment`` / ``side`` as ALIGNED 0, ANTI_ALIGNED 1,
 CLOSEST 2 (CLOSEST is decided once, from the configuration when the
@@ -39,7 +45,7 @@ from typing import Any, Callable
 from ..exceptions import TaskDefinitionError
 from ..expressions import Scalar, Vector, abs_, conditional, cross, dot, norm, normalized, vector
 from ..task.context import TaskContext
-from .args import ALIGNED, ANTI_ALIGNED, parse_arguments
+from .args import ALIGNED, ANTI_ALIGNED, PASS_THROUGH, parse_arguments
 from .helpers import _ANTIPODE_EPS, alignment_error, angle_line_line, angle_line_plane, perpendicular_part
 from .table import MATES, MateInfo
 
@@ -78,7 +84,8 @@ class _Builder:
         a = self.a
         try:
             self.ctx.constraint(name=f"{a['name']}.{part}", expr=expr, target=target, K=a["K"],
-                                weight=a["weight"], priority=a["priority"])
+                                weight=a["weight"], priority=a["priority"],
+                                **{k: a[k] for k in PASS_THROUGH})
         except TaskDefinitionError as e:
             raise TaskDefinitionError(f"{self.info.function}: {e}") from e
 
