@@ -19,7 +19,7 @@ Without ROS: ``kuka_rsi_simulator --no-ros --host 127.0.0.1 --port 49152 ...``
 prints the final stats as one JSON line; ``--control-stdio`` takes JSON
 commands (``["stats"]``, ``["pause"]``, ``["restart", start_deg|null]``,
 ``["stop"]``) on stdin and answers each with a JSON line of stats;
-``--realtime`` asks for SCHED_FIFO priority (benches: the simulated
+``--realtime`` (ROS: ``~realtime``, default true) asks for SCHED_FIFO priority (benches: the simulated
 controller should not be the one that is late).
 """
 from __future__ import annotations
@@ -105,8 +105,17 @@ def main(argv: Sequence[str] | None = None) -> None:
     d = _parser().parse_args([])
     cfg = {k: rospy.get_param("~" + k, getattr(d, k)) for k in
            ("host", "port", "bind_host", "bind_port", "mode", "start_deg", "servo_tau", "max_late", *_FAULTS)}
+    realtime = bool(rospy.get_param("~realtime", True))
     stop = _Stop()
-    th = threading.Thread(target=lambda: stop.result.update(_run(cfg, stop)), daemon=True)
+
+    def robot() -> None:
+        # the simulated KR C4 keeps its 4 ms like the real one: this thread gets SCHED_FIFO
+        # (the call applies to the calling thread) and rospy's threads may not hold the GIL long
+        if realtime:
+            sys.setswitchinterval(1e-4)
+            _realtime()
+        stop.result.update(_run(cfg, stop))
+    th = threading.Thread(target=robot, daemon=True)
     th.start()
     rospy.loginfo("kuka_rsi_simulator: %s mode, sending to %s:%s", cfg["mode"], cfg["host"], cfg["port"])
     rospy.on_shutdown(stop.set)

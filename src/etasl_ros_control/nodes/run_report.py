@@ -53,16 +53,20 @@ def count_limit_violations(t: np.ndarray, qd: np.ndarray, vmax: np.ndarray, amax
                            tol: float = 0.02, period: float = 0.004) -> int:
     """Samples with |qdot| > vmax (1+tol) or |finite-difference qddot| > amax (1+tol).
 
-    The differences use the sample spacing snapped to whole control periods (the stamps
-    of an RSI loop jitter by the datagram arrival; the velocities are per cycle).
+    The velocities are per control cycle, so accelerations are taken only between
+    samples whose stamps are one period apart (within 25 %); pairs further apart
+    are ambiguous (a loop that ran late stamps its cycle late) and are skipped
+    rather than misjudged.
     """
     if len(t) < 2:
         return 0
     n = int(np.count_nonzero(np.any(np.abs(qd) > vmax * (1 + tol), axis=1)))
     dt = np.diff(t)
     if period > 0:
-        dt = np.round(dt / period) * period
-    ok = dt > 1e-6
+        ok = np.abs(dt - period) < 0.25 * period
+        dt = np.full_like(dt, period)
+    else:
+        ok = dt > 1e-6
     acc = np.diff(qd, axis=0)[ok] / dt[ok, None]
     return n + int(np.count_nonzero(np.any(np.abs(acc) > amax * (1 + tol), axis=1)))
 
