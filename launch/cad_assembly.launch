@@ -16,7 +16,7 @@
   <arg name="scene" default="$(eval 'peg_cell' if 'pegbar' in arg('mates') else 'free')"
        doc="peg_cell: the simulated peg cell with the robot (the peg bar); free: free-floating parts drawn in rviz, kinematic check"/>
   <arg name="seed_free" default="1" doc="scene:=free: seed of the parts' start poses"/>
-  <arg name="hardware" default="kuka_rsi" doc="kuka_rsi (RSI simulator behind the driver) or integrator"/>
+  <arg name="hardware" default="integrator" doc="integrator (real-time paced; the reliable choice on a shared machine) or kuka_rsi (RSI simulator behind the driver)"/>
   <arg name="free_running" default="false" doc="hardware:=integrator only: free-running with /use_sim_time"/>
   <arg name="netft_max_age" default="$(eval 10.0 if arg('free_running') else 0.5)"
        doc="[s] ROS time after which the F/T input is stale (free-running sim time runs ahead of the wall clock)"/>
