@@ -76,6 +76,7 @@
     <param name="address" value="$(arg gripper_address)"/>
     <param name="port" value="$(arg gripper_port)"/>
     <param name="device" value="$(arg gripper_device)"/>
+    <param name="timeout" value="1.0"/>   <!-- [s] Modbus reply timeout: one slow reply is no fault -->
   </node>
 
   <!-- force/torque: simulator (RDT over UDP on loopback) + the real driver -->

@@ -101,9 +101,15 @@ rospy.Subscriber("/Robotiq2FGripperRobotOutput", Robotiq2FGripper_robot_output, 
 
 
 def gripper_loop():
+    t_close = None
     while not rospy.is_shutdown():
         closing = g_state["pr"] >= 128
         flt = 0x07 if (closing and opt.get("gripper_fault")) else 0
+        # comm_fault_s: the driver reports 0x09 (no communication) that long from the first close
+        if closing and t_close is None:
+            t_close = time.monotonic()
+        if t_close is not None and time.monotonic() - t_close < float(opt.get("comm_fault_s", 0.0)):
+            flt = 0x09
         obj = (3 if opt.get("no_object") else 2) if closing else 3
         g_pub.publish(Robotiq2FGripper_robot_input(gACT=g_state["act"], gGTO=1, gSTA=3 if g_state["act"] else 0,
                                                    gOBJ=obj, gFLT=flt, gPR=g_state["pr"], gPO=g_state["pr"], gCU=0))

@@ -95,3 +95,11 @@ def test_controller_error_during_a_gripper_action_is_not_missed(roscore):
     r = run_case(roscore.env, {"error_on_release": True}, "_stage_timeout:=10.0")
     assert r["result"]["outcome"] == "aborted"
     assert r["result"]["reason"].startswith("controller error:"), r["result"]["reason"]
+
+
+def test_transient_comm_fault_is_tolerated_and_a_lasting_one_aborts(roscore):
+    r = run_case(roscore.env, {"comm_fault_s": 0.3})
+    assert r["result"]["outcome"] == "succeeded", r
+    r = run_case(roscore.env, {"comm_fault_s": 1e9})
+    assert r["result"]["outcome"] == "aborted" and "0x09 (no communication)" in r["result"]["reason"]
+    assert r["commands"][-1] == STOP_CMD

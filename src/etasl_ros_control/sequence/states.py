@@ -214,7 +214,9 @@ class GripperCommand(_Base):
 
     Activates the gripper first when it is not (gSTA != 3). Success: gPR echoes the
     request and the fingers stopped (gOBJ != 0); with ``expect_object`` the fingers
-    must have stopped on an object while closing (gOBJ == 2). Any gFLT != 0 aborts.
+    must have stopped on an object while closing (gOBJ == 2). Any gFLT != 0 aborts, except
+    the driver's communication fault 0x09, which aborts only when it lasts ``comm_grace_s``
+    (a single Modbus timeout on a loaded host is not a broken gripper).
 
     Args:
         position: rPR 0 (open) .. 255 (closed).
@@ -224,8 +226,10 @@ class GripperCommand(_Base):
 
     def __init__(self, position: int, expect_object: bool = False, speed: int = 255, force: int = 100,
                  timeout_s: float = 5.0, stop: Optional[StopFlag] = None,
-                 output_topic: str = "Robotiq2FGripperRobotOutput", input_topic: str = "Robotiq2FGripperRobotInput"):
+                 output_topic: str = "Robotiq2FGripperRobotOutput", input_topic: str = "Robotiq2FGripperRobotInput",
+                 comm_grace_s: float = 1.0):
         super().__init__((), stop)
+        self.comm_grace_s = float(comm_grace_s)
         import rospy
         from ..msg import Robotiq2FGripper_robot_input, Robotiq2FGripper_robot_output
         self._Out = Robotiq2FGripper_robot_output
@@ -244,9 +248,17 @@ class GripperCommand(_Base):
             self._cond.notify_all()
 
     def _wait(self, ud, pred: Callable, what: str, t_end: float, w_end: float) -> Optional[str]:
+        comm_since = None
         with self._cond:
             while True:
                 st = self._status
+                if st is not None and st.gFLT == 0x09:          # driver: no communication (monotonic grace)
+                    comm_since = comm_since if comm_since is not None else _wall.monotonic()
+                    if _wall.monotonic() - comm_since > self.comm_grace_s:
+                        return self._abort(ud, f"gripper fault 0x09 (no communication) while {what}")
+                    self._cond.wait(0.01)
+                    continue
+                comm_since = None
                 # 0x05 "action delayed, activation first" is informational while activating
                 if st is not None and st.gFLT != 0 and not (st.gFLT == 0x05 and what == "activating"):
                     return self._abort(ud, f"gripper fault 0x{st.gFLT:02X} while {what}")
