@@ -50,6 +50,8 @@ def udp_port_free(port: int) -> bool:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cycles", type=int, default=100000)
+    ap.add_argument("--io", choices=("process", "inline"), default="process",
+                    help="RSI socket I/O in the driver's child process (default) or in the control loop")
     args = ap.parse_args()
     tmp = tempfile.mkdtemp(prefix="rsi_bench_")
     stack = Stack(tmp)
@@ -69,7 +71,8 @@ def main() -> None:
                              "task_specification": os.path.join(REPO, "config/tasks/demo_frame_target.py"),
                              "output_decimation": 5})
         stack.set("/etasl_control_node/hardware", "kuka_rsi")
-        stack.set("/etasl_control_node/rsi", {"bind_host": "127.0.0.1", "bind_port": port, "mode": "velocity"})
+        stack.set("/etasl_control_node/rsi", {"bind_host": "127.0.0.1", "bind_port": port, "mode": "velocity",
+                                              "io_process": args.io == "process"})
         stack.set("/etasl_control_node/controllers", ["jsc", "etasl"])
         stack.start("rosrun", "etasl_ros_control", "etasl_control_node")
         # the robot starts once the host's RSI socket is bound (it would stop after 100 missed replies)
