@@ -366,14 +366,19 @@ class RsiLink:
 
     def _brake_reply(self, ipoc: int) -> None:
         self._v[:] = 0.0     # the saturation turns "0" into the next step toward 0 within amax
-        self._send(self._v, ipoc)
+        self._send(self._v, ipoc, braking=True)
 
-    def _send(self, v: np.ndarray, ipoc: int) -> None:
+    def _send(self, v: np.ndarray, ipoc: int, braking: bool = False) -> None:
         dt = self.period
         pos = self.command_position
         c = self.counters
         c["position_guard_events"] += self.guard.enforce(v, pos, dt)
-        c["saturation_events"] += self.saturation.enforce(v, dt)
+        changed = self.saturation.enforce(v, dt)
+        if braking:
+            # the braking step is made by the saturation on purpose: not a saturated command
+            self.saturation.events -= changed
+        else:
+            c["saturation_events"] += changed
         n = self.guard.clamp(v, pos, dt)
         if n:
             c["position_clamps"] += n
