@@ -393,3 +393,30 @@ def test_correction_window_is_a_position_limit_reached_with_braking(scripted):
         assert cmd[-1, j] == pytest.approx(window_hi[j] - math.radians(0.5), abs=math.radians(0.05))
         assert vel[-1, j] == pytest.approx(0.0, abs=1e-9)
     assert hw.counters["position_clamps"] == 0       # the braking curve did it, not the last-resort clamp
+
+
+@pytest.mark.parametrize("io", ["inline", "process"])
+def test_position_mode_exports_position_interface_and_follows_position_commands(sim_pair, io):
+    """Stock position-mode RSI: a controller claiming the PositionJointInterface moves the robot."""
+    from etasl_ros_control.control.hardware_interface import POSITION_JOINT_INTERFACE
+    hw, sim = sim_pair("position", io=io)
+    pji = hw.get(POSITION_JOINT_INTERFACE)
+    hw.init(10.0)
+    for j in hw.joint_names:
+        pji.claims[j] = "test_position_controller"
+    q0 = hw.position.copy()
+    goal = q0 + np.radians([5.0, -3.0, 4.0, 0.0, 2.0, -6.0])
+    # a position ramp that respects the velocity limits (0.2 rad/s) and starts/stops gently
+    for k in range(500):
+        assert hw.wait_for_cycle(0.5)
+        hw.read(k * DT, DT)
+        s = min(1.0, k / 400.0)
+        s = 3 * s * s - 2 * s ** 3
+        hw.position_command[:] = q0 + s * (goal - q0)
+        hw.write(k * DT, DT)
+    for _ in range(50):
+        assert hw.wait_for_cycle(0.5)
+        hw.read(0.0, DT)
+        hw.write(0.0, DT)
+    assert np.abs(hw.position - goal).max() < 1e-3
+    assert hw.counters.get("position_guard_events", 0) == 0

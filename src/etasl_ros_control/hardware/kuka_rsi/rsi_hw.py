@@ -29,7 +29,8 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from ...control.hardware_interface import JOINT_STATE_INTERFACE, VELOCITY_JOINT_INTERFACE, RobotHW
+from ...control.hardware_interface import (JOINT_STATE_INTERFACE, POSITION_JOINT_INTERFACE,
+                                           VELOCITY_JOINT_INTERFACE, RobotHW)
 from ...control.joint_limits import JointLimitsArrays
 from ...exceptions import HardwareInterfaceError
 from .link import RsiLink
@@ -88,7 +89,10 @@ class KukaRsiHW(RobotHW):
                  correction_limit_deg: float = 90.0, max_consecutive_faults: int = 25,
                  late_reply: float = 0.0035, auto_reconnect: bool = False, io_process: bool = True,
                  reply_deadline: float = 0.0025, tune_python: bool = True):
-        super().__init__(joint_names, (JOINT_STATE_INTERFACE, VELOCITY_JOINT_INTERFACE))
+        # the stock (position-mode) RSI also takes position commands: PositionJointInterface
+        ifaces = (JOINT_STATE_INTERFACE, VELOCITY_JOINT_INTERFACE) + \
+            ((POSITION_JOINT_INTERFACE,) if check_mode(mode) == "position" else ())
+        super().__init__(joint_names, ifaces)
         if list(limits.names) != list(self.joint_names):
             missing = [j for j in self.joint_names if j not in limits.names]
             if missing:
@@ -199,8 +203,24 @@ class KukaRsiHW(RobotHW):
             self._prev_position[:] = rx.position
 
     def write(self, time: float, period: float) -> None:
-        """Limit ``velocity_command`` [rad/s] and send the reply (RSI cycle = ``self.period``)."""
+        """Limit ``velocity_command`` [rad/s] and send the reply (RSI cycle = ``self.period``).
+
+        Joints claimed through the PositionJointInterface (position mode) are
+        commanded by ``position_command`` [rad]: their velocity for this cycle is
+        the step from the last commanded position, limited like any other.
+        """
+        pji = self.interfaces.get(POSITION_JOINT_INTERFACE)
+        if pji is not None and pji.claims:
+            idx = self._pos_idx(pji)
+            self.velocity_command[idx] = (self.position_command[idx] - self._link.command_position[idx]) / self.period
         self._link.reply(self.velocity_command)
+
+    def _pos_idx(self, pji) -> np.ndarray:
+        key = tuple(pji.claims)
+        if key != getattr(self, "_pos_key", None):
+            self._pos_key = key
+            self._pos_idx_cache = np.array([self.joint_names.index(j) for j in key], dtype=int)
+        return self._pos_idx_cache
 
     def close(self) -> None:
         self._link.close()
