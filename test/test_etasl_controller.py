@@ -409,3 +409,32 @@ def test_inproc_position_interface_stock_rsi_mode():
         assert np.all(np.abs(loop.hw.velocity) <= lim.max_velocity + 1e-9)
     assert np.abs(loop.hw.position - q0).max() > 0.05
     assert c.solver.output("error")[0] < 0.2
+
+
+def test_inproc_persistent_solver_failure_brakes_then_aborts(tmp_path):
+    """A task whose active hard row evaluates to NaN: brake within amax, ABORTED after 25 cycles."""
+    task = tmp_path / "broken.py"
+    task.write_text(
+        "robot = ctx.robot()\n"
+        "T = robot.frame('tool0', 'base_link')\n"
+        "with ctx.group('go'):\n"
+        "    ctx.constraint(name='go', expr=ctx.robot_variable('joint_a1'), target=0.5, K=4.0)\n"
+        "with ctx.group('broken'):\n"
+        "    ctx.constraint(name='nan_row', expr=sqrt(ctx.robot_variable('joint_a2') + 10.0 - 20.0),\n"
+        "                   target=0.0, priority=1)\n")
+    loop, c, lim = _inproc({"task_specification": str(task), "input": {"names": [], "types": []}})
+    assert c.request_activate("+global.go")[0]
+    for _ in range(60):
+        loop.step()
+    assert abs(loop.hw.velocity[0]) > 0.1
+    assert c.request_activate("+global.broken")[0]
+    prev = loop.hw.velocity.copy()
+    states = []
+    for _ in range(60):
+        loop.step()
+        assert np.all(np.abs(loop.hw.velocity - prev) <= lim.max_acceleration * 0.004 + 1e-9)
+        prev = loop.hw.velocity.copy()
+        states.append(c.state)
+    assert states[:20] == ["running"] * 20              # failures are counted, the controller keeps braking
+    assert c.state == "aborted" and "solver" in c._fault and "QP failed" in c._fault
+    assert c.stats["solver_failures"] >= 25
