@@ -7,14 +7,13 @@ scene's state) to a file. The same run as a rostest: test/cad_assembly.test.
 from __future__ import annotations
 
 import json
-import os
-import signal
-import subprocess
 from pathlib import Path
 
 import pytest
 
 from conftest import ROS_AVAILABLE, free_port
+
+from etasl_ros_control.launching import isolated_ros_env, run_launch
 
 pytestmark = pytest.mark.skipif(not ROS_AVAILABLE, reason="ROS workspace not sourced (run via make test)")
 CAD = Path(__file__).resolve().parents[1] / "config" / "cad"
@@ -23,26 +22,13 @@ CAD = Path(__file__).resolve().parents[1] / "config" / "cad"
 @pytest.mark.timeout(200)
 def test_cad_assembly_launch_inserts_the_peg_bar(tmp_path):
     port = free_port()
-    env = dict(os.environ, ROS_MASTER_URI=f"http://127.0.0.1:{port}", ROS_IP="127.0.0.1",
-               ROS_HOME=str(tmp_path / "ros"), ROS_LOG_DIR=str(tmp_path / "ros" / "log"))
-    env.pop("ROS_HOSTNAME", None)
     result = tmp_path / "result.json"
     task = tmp_path / "pegbar_task.py"
-    p = subprocess.Popen(["roslaunch", "-p", str(port), "etasl_ros_control", "cad_assembly.launch",
-                          f"mates:={CAD / 'pegbar_calc.txt'}", f"task_file:={task}", "hardware:=integrator",
-                          "free_running:=true", "peg_set:=h6", "exit_on_done:=true", f"result_file:={result}",
-                          f"gripper_port:={free_port()}", f"netft_port:={free_port(2)}"],
-                         env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-    try:
-        p.wait(180)
-    finally:
-        if p.poll() is None:
-            os.killpg(p.pid, signal.SIGINT)
-            try:
-                p.wait(20)
-            except subprocess.TimeoutExpired:
-                os.killpg(p.pid, signal.SIGKILL)
-                p.wait(5)
+    run_launch("cad_assembly.launch",
+               [f"mates:={CAD / 'pegbar_calc.txt'}", f"task_file:={task}", "hardware:=integrator",
+                "free_running:=true", "peg_set:=h6", "exit_on_done:=true", f"result_file:={result}",
+                f"gripper_port:={free_port()}", f"netft_port:={free_port(2)}"],
+               port, isolated_ros_env(port, str(tmp_path / "ros")), timeout_s=180)
     assert task.exists(), "cad_to_task did not run at launch"
     assert result.exists(), "the sequence wrote no result"
     res = json.loads(result.read_text())
@@ -56,24 +42,11 @@ def test_cad_assembly_launch_inserts_the_peg_bar(tmp_path):
 @pytest.mark.parametrize("name", ["box_corner", "shaft_key_hub", "plate_two_pins"])
 def test_cad_assembly_launch_free_scene_passes_the_kinematic_check(tmp_path, name):
     port = free_port()
-    env = dict(os.environ, ROS_MASTER_URI=f"http://127.0.0.1:{port}", ROS_IP="127.0.0.1",
-               ROS_HOME=str(tmp_path / "ros"), ROS_LOG_DIR=str(tmp_path / "ros" / "log"))
-    env.pop("ROS_HOSTNAME", None)
     result = tmp_path / "result.json"
-    p = subprocess.Popen(["roslaunch", "-p", str(port), "etasl_ros_control", "cad_assembly.launch",
-                          f"mates:={CAD / (name + '.mates.yaml')}", f"task_file:={tmp_path / 'task.py'}",
-                          "exit_on_done:=true", f"result_file:={result}"],
-                         env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-    try:
-        p.wait(90)
-    finally:
-        if p.poll() is None:
-            os.killpg(p.pid, signal.SIGINT)
-            try:
-                p.wait(20)
-            except subprocess.TimeoutExpired:
-                os.killpg(p.pid, signal.SIGKILL)
-                p.wait(5)
+    run_launch("cad_assembly.launch",
+               [f"mates:={CAD / (name + '.mates.yaml')}", f"task_file:={tmp_path / 'task.py'}",
+                "exit_on_done:=true", f"result_file:={result}"],
+               port, isolated_ros_env(port, str(tmp_path / "ros")), timeout_s=90)
     assert result.exists(), "cad_preview wrote no result"
     res = json.loads(result.read_text())
     assert res["assembly"] == name and res["completed"] and res["ok"], res

@@ -7,15 +7,14 @@ as a rostest: test/peg_sim.test.
 from __future__ import annotations
 
 import json
-import os
-import signal
 import socket
-import subprocess
 from pathlib import Path
 
 import pytest
 
 from conftest import ROS_AVAILABLE, free_port
+
+from etasl_ros_control.launching import isolated_ros_env, run_launch
 
 pytestmark = pytest.mark.skipif(not ROS_AVAILABLE, reason="ROS workspace not sourced (run via make test)")
 
@@ -23,25 +22,11 @@ pytestmark = pytest.mark.skipif(not ROS_AVAILABLE, reason="ROS workspace not sou
 @pytest.mark.timeout(200)
 def test_full_launch_inserts_five_h6_pegs(tmp_path):
     port = free_port()
-    env = dict(os.environ, ROS_MASTER_URI=f"http://127.0.0.1:{port}", ROS_IP="127.0.0.1",
-               ROS_HOME=str(tmp_path / "ros"), ROS_LOG_DIR=str(tmp_path / "ros" / "log"))
-    env.pop("ROS_HOSTNAME", None)
     report_dir = tmp_path / "results"
     args = ["hardware:=integrator", "free_running:=true", "peg_set:=h6", "exit_on_done:=true",
             f"report_dir:={report_dir}", f"gripper_port:={free_port()}",
             f"netft_port:={free_port(socket.SOCK_DGRAM)}", f"rsi_port:={free_port(socket.SOCK_DGRAM)}"]
-    p = subprocess.Popen(["roslaunch", "-p", str(port), "etasl_ros_control", "smach_peg.launch", *args], env=env,
-                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-    try:
-        p.wait(180)
-    finally:
-        if p.poll() is None:
-            os.killpg(p.pid, signal.SIGINT)
-            try:
-                p.wait(20)
-            except subprocess.TimeoutExpired:
-                os.killpg(p.pid, signal.SIGKILL)
-                p.wait(5)
+    run_launch("smach_peg.launch", args, port, isolated_ros_env(port, str(tmp_path / "ros")), timeout_s=180)
     reports = sorted(Path(report_dir).glob("*/report.json"))
     assert reports, "no run report written"
     rep = json.loads(reports[-1].read_text())

@@ -1,8 +1,8 @@
 """``make sim``: the full simulated peg-in-hole job, headless, with its result printed.
 
 Runs ``roslaunch etasl_ros_control smach_peg.launch sim:=true`` (the robot is the
-RSI simulator behind the real KUKA RSI driver) on its own ROS master (a free port, so it never disturbs a running system) with
-``exit_on_done:=true latest:=sim-latest``, then prints the summary of
+RSI simulator behind the real KUKA RSI driver) on its own ROS master (a free port,
+so it never disturbs a running system) with ``exit_on_done:=true latest:=sim-latest``, then prints the summary of
 ``results/sim-latest/report.json``. Extra ``name:=value`` arguments go to the
 launch (e.g. ``make sim SIM_ARGS="peg_set:=d9 seed:=3"``).
 
@@ -12,11 +12,10 @@ from __future__ import annotations
 
 import json
 import os
-import signal
 import socket
-import subprocess
 import sys
-import time
+
+from ..launching import isolated_ros_env, run_launch
 
 # the real checkout (the workspace reaches this file through links)
 PKG = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.realpath(__file__)))))
@@ -37,8 +36,7 @@ def main(argv: list[str] | None = None) -> int:
             timeout_s = float(a.split("=", 1)[1])
             args.remove(a)
     port = _free_port()
-    env = dict(os.environ, ROS_MASTER_URI=f"http://127.0.0.1:{port}", ROS_IP="127.0.0.1")
-    env.pop("ROS_HOSTNAME", None)
+    env = isolated_ros_env(port)
     if os.path.exists(REPORT):
         os.remove(REPORT)
     # the launch's defaults otherwise: the robot is the RSI simulator behind the real KUKA RSI driver
@@ -46,26 +44,13 @@ def main(argv: list[str] | None = None) -> int:
                 "rt_priority": "30", "report_dir": os.path.join(PKG, "results")}
     given = {a.split(":=", 1)[0] for a in args if ":=" in a}
     launch_args = [f"{k}:={v}" for k, v in defaults.items() if k not in given] + args
-    cmd = ["roslaunch", "-p", str(port), "etasl_ros_control", "smach_peg.launch"] + launch_args
-    print("[make sim] " + " ".join(cmd), flush=True)
-    proc = subprocess.Popen(cmd, env=env, start_new_session=True)
-    t0 = time.monotonic()
+    print("[make sim] roslaunch -p %d etasl_ros_control smach_peg.launch %s" % (port, " ".join(launch_args)),
+          flush=True)
     try:
-        while proc.poll() is None:
-            if time.monotonic() - t0 > timeout_s:
-                print(f"[make sim] timeout after {timeout_s:.0f} s: stopping the launch", flush=True)
-                break
-            time.sleep(0.5)
+        if run_launch("smach_peg.launch", launch_args, port, env, timeout_s, quiet=False) is None:
+            print(f"[make sim] timeout after {timeout_s:.0f} s: the launch was stopped", flush=True)
     except KeyboardInterrupt:
         pass
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGINT)
-            try:
-                proc.wait(20)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait()
     if not os.path.exists(REPORT):
         print("[make sim] no report written: the run did not finish (see the log above)")
         return 2

@@ -1,0 +1,44 @@
+"""Run a launch file of this package on its own ROS master and always tear it down.
+
+Used by ``make sim`` (nodes/run_sim.py) and by the tests that start whole launches.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+from typing import Mapping, Optional, Sequence
+
+
+def isolated_ros_env(port: int, home: Optional[str] = None) -> dict:
+    """This process's environment pointed at a master on 127.0.0.1:``port`` (and logs under ``home``)."""
+    env = dict(os.environ, ROS_MASTER_URI=f"http://127.0.0.1:{port}", ROS_IP="127.0.0.1")
+    env.pop("ROS_HOSTNAME", None)
+    if home is not None:
+        env.update(ROS_HOME=str(home), ROS_LOG_DIR=os.path.join(str(home), "log"))
+    return env
+
+
+def run_launch(launch_file: str, args: Sequence[str], port: int, env: Mapping[str, str], timeout_s: float,
+               quiet: bool = True) -> Optional[int]:
+    """``roslaunch -p port etasl_ros_control launch_file args...`` until it exits or ``timeout_s`` [s].
+
+    A launch still running then (or on Ctrl-C) is stopped as a whole process
+    group: SIGINT, then SIGKILL after 20 s. Returns the exit code, or None when
+    it had to be stopped.
+    """
+    out = subprocess.DEVNULL if quiet else None
+    p = subprocess.Popen(["roslaunch", "-p", str(port), "etasl_ros_control", launch_file, *args], env=dict(env),
+                         stdout=out, stderr=out, start_new_session=True)
+    try:
+        return p.wait(timeout_s)
+    except subprocess.TimeoutExpired:
+        return None
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGINT)
+            try:
+                p.wait(20)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait(5)
