@@ -29,13 +29,7 @@ import tempfile
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from switch import JOINTS, REPO, Stack  # noqa: E402
-
-
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+from switch import JOINTS, REPO, Stack, free_port  # noqa: E402
 
 
 def udp_port_free(port: int) -> bool:
@@ -62,7 +56,7 @@ def main() -> None:
 
         from etasl_ros_control.hardware.rsi_simulator import SimulatorProcess
         from etasl_ros_control.srv import Command
-        port = free_udp_port()
+        port = free_port(socket.SOCK_DGRAM)
         with open(os.path.join(REPO, "urdf", "kr6r900sixx.urdf")) as fh:
             stack.set("/robot_description", fh.read())
         stack.set("/use_sim_time", False)

@@ -23,13 +23,14 @@ import argparse
 import json
 import os
 import signal
-import socket
 import subprocess
 import tempfile
 import time
 import xmlrpc.client
 
 import numpy as np
+
+from etasl_ros_control.launching import free_port
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 JOINTS = [f"joint_a{i}" for i in range(1, 7)]
@@ -56,12 +57,6 @@ for tag, nxt in (("a", "b"), ("b", "a"), ("c", None), ("d", None)):
     with ctx.group(tag):
         hold(tag, nxt)
 '''
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def pct(a, q) -> float:

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import socket
 import subprocess
 import sys
 import time
@@ -23,12 +22,7 @@ try:  # the sourced workspace provides the package including generated msg/srv
 except ImportError:  # plain checkout: the pure-Python parts still test
     sys.path.insert(0, str(REPO / "src"))
 
-
-def free_port(kind: int = socket.SOCK_STREAM) -> int:
-    """A port that is free on 127.0.0.1 right now (TCP by default)."""
-    with socket.socket(socket.AF_INET, kind) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+from etasl_ros_control.launching import free_port  # noqa: E402  (re-exported for the tests)
 
 
 def _ros_available() -> bool:

@@ -6,6 +6,7 @@ import socket
 
 import numpy as np
 import pytest
+from conftest import free_port
 
 from etasl_ros_control.control.joint_limits import JointLimitsArrays
 from etasl_ros_control.hardware.kuka_rsi import KR6_JOINTS, KukaRsiHW
@@ -35,9 +36,7 @@ def make_hw(mode: str, robot_port: int = 0, io_process: bool = False, **kw) -> K
 
 
 def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+    return free_port(socket.SOCK_DGRAM)
 
 
 @pytest.fixture

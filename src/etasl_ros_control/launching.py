@@ -6,8 +6,16 @@ from __future__ import annotations
 
 import os
 import signal
+import socket
 import subprocess
 from typing import Mapping, Optional, Sequence
+
+
+def free_port(kind: int = socket.SOCK_STREAM) -> int:
+    """A port free on 127.0.0.1 right now (TCP by default; ``socket.SOCK_DGRAM`` for UDP)."""
+    with socket.socket(socket.AF_INET, kind) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
 
 
 def isolated_ros_env(port: int, home: Optional[str] = None) -> dict:

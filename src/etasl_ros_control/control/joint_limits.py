@@ -219,6 +219,9 @@ class VelocityJointSaturation:
         self.events = 0
         self._lo = np.empty_like(self.prev)
         self._hi = np.empty_like(self.prev)
+        self._t = np.empty_like(self.prev)
+        self._out_lo = np.empty(len(self.prev), dtype=bool)
+        self._out_hi = np.empty(len(self.prev), dtype=bool)
 
     def reset(self, prev: np.ndarray | None = None) -> None:
         """Forget the previous command (e.g. after an RSI reconnect)."""
@@ -234,7 +237,13 @@ class VelocityJointSaturation:
         np.subtract(self.prev, self._lo, out=self._lo)
         np.maximum(self._lo, self._neg_vmax, out=self._lo)
         np.minimum(self._hi, self.vmax, out=self._hi)
-        changed = int(np.count_nonzero((cmd < self._lo - self.event_tol) | (cmd > self._hi + self.event_tol)))
+        # count joints moved by more than event_tol, in preallocated buffers (runs every cycle)
+        np.subtract(self._lo, self.event_tol, out=self._t)
+        np.less(cmd, self._t, out=self._out_lo)
+        np.add(self._hi, self.event_tol, out=self._t)
+        np.greater(cmd, self._t, out=self._out_hi)
+        np.logical_or(self._out_lo, self._out_hi, out=self._out_lo)
+        changed = int(np.count_nonzero(self._out_lo))
         np.clip(cmd, self._lo, self._hi, out=cmd)
         self.prev[:] = cmd
         self.events += changed

@@ -13,20 +13,13 @@ from __future__ import annotations
 
 import json
 import os
-import socket
 import sys
 
-from ..launching import isolated_ros_env, run_launch
+from ..launching import free_port, isolated_ros_env, run_launch
 
 # the real checkout (the workspace reaches this file through links)
 PKG = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.realpath(__file__)))))
 REPORT = os.path.join(PKG, "results", "sim-latest", "report.json")
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -36,7 +29,7 @@ def main(argv: list[str] | None = None) -> int:
         if a.startswith("--timeout="):
             timeout_s = float(a.split("=", 1)[1])
             args.remove(a)
-    port = _free_port()
+    port = free_port()
     env = isolated_ros_env(port)
     if os.path.exists(REPORT):
         os.remove(REPORT)
