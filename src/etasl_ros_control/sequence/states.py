@@ -216,7 +216,8 @@ class GripperCommand(_Base):
     request and the fingers stopped (gOBJ != 0); with ``expect_object`` the fingers
     must have stopped on an object while closing (gOBJ == 2). Any gFLT != 0 aborts, except
     the driver's communication fault 0x09, which aborts only when it lasts ``comm_grace_s``
-    (a single Modbus timeout on a loaded host is not a broken gripper).
+    (a single Modbus timeout on a loaded host is not a broken gripper) or, while activating,
+    the whole ``timeout_s`` (at start-up the driver may still be connecting).
 
     Args:
         position: rPR 0 (open) .. 255 (closed).
@@ -254,7 +255,8 @@ class GripperCommand(_Base):
                 st = self._status
                 if st is not None and st.gFLT == 0x09:          # driver: no communication (monotonic grace)
                     comm_since = comm_since if comm_since is not None else _wall.monotonic()
-                    if _wall.monotonic() - comm_since > self.comm_grace_s:
+                    grace = self.timeout_s if what == "activating" else self.comm_grace_s
+                    if _wall.monotonic() - comm_since > grace:
                         return self._abort(ud, f"gripper fault 0x09 (no communication) while {what}")
                     self._cond.wait(0.01)
                     continue
