@@ -46,6 +46,8 @@ def main() -> None:
     ap.add_argument("--cycles", type=int, default=100000)
     ap.add_argument("--io", choices=("process", "inline"), default="process",
                     help="RSI socket I/O in the driver's child process (default) or in the control loop")
+    ap.add_argument("--cpu", default="last",
+                    help="CPU shared by the driver's I/O child and the simulator (as smach_peg.launch with sim; -1: none)")
     args = ap.parse_args()
     tmp = tempfile.mkdtemp(prefix="rsi_bench_")
     stack = Stack(tmp)
@@ -66,7 +68,7 @@ def main() -> None:
                              "output_decimation": 5})
         stack.set("/etasl_control_node/hardware", "kuka_rsi")
         stack.set("/etasl_control_node/rsi", {"bind_host": "127.0.0.1", "bind_port": port, "mode": "velocity",
-                                              "io_process": args.io == "process"})
+                                              "io_process": args.io == "process", "io_cpu": args.cpu})
         stack.set("/etasl_control_node/controllers", ["jsc", "etasl"])
         stack.start("rosrun", "etasl_ros_control", "etasl_control_node")
         # the robot starts once the host's RSI socket is bound (it would stop after 100 missed replies)
@@ -75,7 +77,7 @@ def main() -> None:
             if time.monotonic() > deadline:
                 raise RuntimeError("control node did not bind the RSI port:\n" + stack.log_tail())
             time.sleep(0.02)
-        sim = SimulatorProcess(("127.0.0.1", port), mode="velocity")
+        sim = SimulatorProcess(("127.0.0.1", port), mode="velocity", extra_args=["--cpu", args.cpu])
         try:   # the robot controller is a real-time system: give the simulated one SCHED_FIFO too
             os.sched_setscheduler(sim.proc.pid, os.SCHED_FIFO, os.sched_param(40))
             sim_policy = "SCHED_FIFO 40"

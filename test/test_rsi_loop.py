@@ -2,7 +2,10 @@
 from __future__ import annotations
 
 import math
+import os
 import socket
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -419,3 +422,34 @@ def test_position_mode_exports_position_interface_and_follows_position_commands(
         hw.write(0.0, DT)
     assert np.abs(hw.position - goal).max() < 1e-3
     assert hw.counters.get("position_guard_events", 0) == 0
+
+
+def test_io_process_is_pinned_to_the_requested_cpu_and_locked_in_memory(sim_pair):
+    from etasl_ros_control.control.realtime import parse_cpu
+    cpu = parse_cpu("last")
+    hw, sim = sim_pair("velocity", io="process", io_cpu="last")
+    child = hw._link.proc.pid
+    allowed = Path(f"/proc/{child}/status").read_text().split("Cpus_allowed_list:")[1].split()[0]
+    assert allowed == str(cpu)
+    if os.geteuid() == 0:      # root may mlockall: the child's pages stay resident
+        locked_kb = int(Path(f"/proc/{child}/status").read_text().split("VmLck:")[1].split()[0])
+        assert locked_kb > 1000
+    assert run(hw, 50, lambda k, h: np.zeros(6)) == 50
+    with pytest.raises(ValueError, match="cpu must be"):
+        parse_cpu("fast")
+    with pytest.raises(ValueError, match="not available"):
+        parse_cpu(10_000)
+
+
+def test_late_replies_are_logged_with_their_wall_time(sim_pair):
+    hw, sim = sim_pair("velocity", io="inline")
+    t0 = time.time()
+
+    def slow_once(k, h):
+        if k == 20:
+            time.sleep(0.006)         # this cycle's reply goes out after late_reply (3.5 ms)
+        return np.zeros(6)
+    assert run(hw, 40, slow_once) == 40
+    late = [e for e in hw.late_log if e[1] == "late"]
+    assert hw.counters["late_replies"] >= 1 and late, why(hw, sim)
+    assert all(t0 <= e[0] <= time.time() and e[2] > 0.0035 for e in late)

@@ -156,3 +156,70 @@ def test_cli_no_ros_runs_for_a_duration_and_prints_stats():
         assert st["mode"] == "position" and st["cycles"] > 0 and st["dropped"] > 0
         host.settimeout(1.0)
         assert b"<ASPos" in host.recv(8192)
+
+
+class _StallOnce:
+    """Stands in for the simulator module's ``select``: the first wait of cycle ``at`` sleeps ``stall_s``."""
+
+    def __init__(self, sim, at: int, stall_s: float):
+        import select as real
+        self.real, self.sim, self.at, self.stall_s, self.done = real, sim, at, stall_s, False
+
+    def select(self, r, w, x, timeout):
+        if not self.done and self.sim.cycle == self.at:
+            self.done = True
+            time.sleep(self.stall_s)          # the simulator is not running (a stolen CPU)
+            return [], [], []
+        return self.real.select(r, w, x, timeout)
+
+
+def _delay_host_at(ipoc_cycle: list, delay_s: float):
+    """Host answer: zero increments; the datagram of the 20th cycle is answered ``delay_s`` late."""
+    def answer(state):
+        ipoc_cycle[0] += 1
+        if ipoc_cycle[0] == 21:
+            time.sleep(delay_s)
+        return [0.0] * 6
+    return answer
+
+
+def test_own_stall_between_cycles_is_not_blamed_on_the_host(host_sim):
+    host, sim = host_sim("velocity", lambda s: [0.0] * 6, overrun_tolerance=0.005)
+
+    class StallingControl:               # polled once per cycle, after the reply deadline
+        n = 0
+
+        def poll(self):
+            self.n += 1
+            if self.n == 20:
+                time.sleep(0.03)
+            return False
+
+    sim.run(control=StallingControl(), max_cycles=60)
+    st = sim.stats()
+    assert st["overruns"] >= 1
+    assert st["late_or_missing"] == 0 and st["replies_ok"] == 60
+
+
+def test_host_frozen_with_the_simulator_gets_its_time_again(host_sim, monkeypatch):
+    import etasl_ros_control.hardware.rsi_simulator as mod
+    n = [0]
+    host, sim = host_sim("velocity", _delay_host_at(n, 0.035), overrun_tolerance=0.01)
+    stall = _StallOnce(sim, at=20, stall_s=0.03)
+    monkeypatch.setattr(mod, "select", stall)
+    sim.run(max_cycles=40)
+    st = sim.stats()
+    assert stall.done and st["overslept"] == 1
+    assert st["late_or_missing"] == 0 and st["late_replies"] == 0
+
+
+def test_a_reply_late_before_the_simulator_woke_stays_late(host_sim, monkeypatch):
+    import etasl_ros_control.hardware.rsi_simulator as mod
+    n = [0]
+    host, sim = host_sim("velocity", _delay_host_at(n, 0.012), overrun_tolerance=0.01)
+    stall = _StallOnce(sim, at=20, stall_s=0.03)
+    monkeypatch.setattr(mod, "select", stall)
+    sim.run(max_cycles=40)
+    st = sim.stats()
+    assert stall.done and st["overslept"] == 1
+    assert st["missing_replies"] == 1 and st["late_replies"] >= 1

@@ -20,7 +20,7 @@ import numpy as np
 from ..control.joint_limits import JointLimitsArrays, VelocityJointSaturation, load_joint_limits
 from ..devices.peg_geometry import load_layout
 from ..devices.scene_sim import SceneSim, ToolKinematics
-from ..sequence.offline import HOME, JOINTS, LIMITS_FILE, URDF_FILE, average_poses
+from ..sequence.offline import HOME, JOINTS, LIMITS_FILE, URDF_FILE, CellRunConfig, average_poses
 from ..solver import SolverConfig, StepStatus, TaskSolver
 from ..task import TaskContext, load_task_file
 from .sequence import frame_from_flat
@@ -29,31 +29,20 @@ __all__ = ["CadSimConfig", "run_cad_task_offline"]
 
 
 @dataclasses.dataclass
-class CadSimConfig:
-    """Parameters of one offline run of a generated task.
+class CadSimConfig(CellRunConfig):
+    """One offline run of a generated task (fields of :class:`CellRunConfig` plus these).
+
+    ``task_params`` are extra globals for the task file (mode is set to "robot");
+    ``n_scans`` scans are averaged per pose update (before each part's pick).
 
     Attributes:
-        peg_set: loose | d9 | h6.
-        seed: scene seed.
-        noise: camera noise and grasp residual.
-        n_scans: scans averaged per pose update (before each part's pick).
-        gripper_time_s: open/close duration [s].
         settle_s: dwell at the grasp pose before closing [s] (as the ROS sequence).
         step_timeout_s: simulated time one step may take [s].
-        dt: control period [s].
-        task_params: extra globals for the task file (mode is set to "robot").
         solver: solver parameters (default: SolverConfig()).
     """
 
-    peg_set: str = "h6"
-    seed: int = 1
-    noise: bool = True
-    n_scans: int = 8
-    gripper_time_s: float = 0.57
     settle_s: float = 0.3
     step_timeout_s: float = 20.0
-    dt: float = 0.004
-    task_params: dict = dataclasses.field(default_factory=dict)
     solver: SolverConfig | None = None
 
 

@@ -286,5 +286,7 @@ class ControlLoop:
                                    if isinstance(getattr(c, "stats", None), dict)})
         if hasattr(self.hw, "status"):
             d["hw_status"] = str(self.hw.status)
+        if hasattr(self.hw, "late_log"):
+            d["hw_late_log"] = [list(e) for e in self.hw.late_log]
         return d
 

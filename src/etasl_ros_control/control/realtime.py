@@ -4,7 +4,8 @@ ros_control loops run with a real-time scheduling class; Python adds the GIL
 and the garbage collector. ``make_realtime`` asks for SCHED_FIFO (falls back to
 a high nice priority, then to nothing), shortens the GIL switch interval so
 rospy's threads cannot hold the loop for 5 ms, and optionally pins the CPU.
-Call ``gc.freeze()`` after start-up allocations so collections stay cheap.
+Call ``gc.freeze()`` after start-up allocations so collections stay cheap, and
+``lock_memory()`` so the loop's pages are never paged out.
 
 Per thread: the control node runs its loop thread SCHED_FIFO at a loop
 priority and rospy's other threads (service/topic, and the threads they spawn,
@@ -16,6 +17,7 @@ controller compiles its task and runs a C compiler) drops to SCHED_OTHER with
 from __future__ import annotations
 
 import contextlib
+import gc
 import logging
 import os
 import sys
@@ -25,13 +27,25 @@ from typing import Iterator
 log = logging.getLogger(__name__)
 
 
+def tune_interpreter(switch_interval_s: float = 5e-4, freeze_gc: bool = True) -> None:
+    """Shorten the GIL switch interval [s] and move start-up objects out of the GC's reach.
+
+    Call again (``freeze_gc=True``) after the rest of the process is built, so
+    its objects are frozen too; the collector then only scans per-cycle garbage.
+    """
+    sys.setswitchinterval(switch_interval_s)
+    if freeze_gc:
+        gc.collect()
+        gc.freeze()
+
+
 def make_realtime(priority: int = 20, switch_interval_s: float = 1e-4) -> str:
     """Best-effort real-time scheduling of the calling process.
 
     Returns:
         "fifo", "nice" or "normal": what was obtained.
     """
-    sys.setswitchinterval(switch_interval_s)
+    tune_interpreter(switch_interval_s, freeze_gc=False)
     try:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
         return "fifo"
@@ -90,3 +104,57 @@ def normal_priority() -> Iterator[None]:
                 os.sched_setscheduler(0, old_policy, old_param)
             except OSError:
                 pass
+
+
+def parse_cpu(spec) -> int:
+    """A CPU index from a parameter: an int (-1 = no pinning) or ``"last"`` (the highest CPU allowed).
+
+    Raises:
+        ValueError: anything else, or a CPU this process may not use.
+    """
+    if spec is None or spec == "" or spec == -1 or spec == "-1":
+        return -1
+    allowed = sorted(os.sched_getaffinity(0))
+    if spec == "last":
+        return allowed[-1]
+    try:
+        cpu = int(spec)
+    except (TypeError, ValueError):
+        raise ValueError(f"cpu must be an integer, -1 or 'last', got {spec!r}") from None
+    if cpu not in allowed:
+        raise ValueError(f"cpu {cpu} is not available to this process (allowed: {allowed})")
+    return cpu
+
+
+def pin_thread_to_cpu(cpu: int) -> str:
+    """Pin the calling thread to ``cpu`` (-1: leave it); "" or the error."""
+    if cpu < 0:
+        return ""
+    try:
+        os.sched_setaffinity(0, {cpu})     # pid 0 = the calling thread on Linux
+    except (OSError, AttributeError) as e:
+        return str(e)
+    return ""
+
+
+_MCL_CURRENT, _MCL_FUTURE = 1, 2
+
+
+def lock_memory() -> str:
+    """``mlockall(MCL_CURRENT | MCL_FUTURE)``: keep this process's pages resident; "" or the error.
+
+    Why: a real-time loop must not take a major page fault. Linux may page
+    out idle file-backed pages (code of rarely run paths, shared libraries)
+    even without memory pressure, e.g. a DAMON ``pageout`` scheme (this VM
+    runs one for pages idle 60 s); reading them back stalls the loop for
+    milliseconds. Needs root or CAP_IPC_LOCK (or a large ``ulimit -l``).
+    """
+    import ctypes
+    import ctypes.util
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        if libc.mlockall(_MCL_CURRENT | _MCL_FUTURE) != 0:
+            return os.strerror(ctypes.get_errno())
+    except (OSError, AttributeError) as e:
+        return str(e)
+    return ""

@@ -336,15 +336,16 @@ def conditional(cond: ScalarLike, a: Any, b: Any) -> Any:
     return from_flat(a.type_name, ca.if_else(c, fa, fb))
 
 
-#: (symbol, expression) pairs created by make_constant; the solver substitutes
-#: them after differentiation (value kept, derivative dropped)
-CONST_SUBS: list[tuple[ca.SX, ca.SX]] = []
+#: symbol name -> (symbol, expression) of every make_constant; the solver substitutes
+#: the ones its outputs use after differentiation (value kept, derivative dropped)
+CONST_SUBS: dict[str, tuple[ca.SX, ca.SX]] = {}
 
 
 def make_constant(e: Expr) -> Expr:
     """The value of ``e`` with a zero derivative w.r.t. all variables and time."""
     from .types import from_flat
     flat = e.flat()
-    s = ca.SX.sym(f"const{len(CONST_SUBS)}", flat.numel())
-    CONST_SUBS.append((s, flat))
+    name = f"etasl_const{len(CONST_SUBS)}"
+    s = ca.SX.sym(name, flat.numel())
+    CONST_SUBS[name] = (s, flat)
     return from_flat(e.type_name, s)

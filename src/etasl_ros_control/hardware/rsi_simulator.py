@@ -14,6 +14,14 @@ window stops RSI (AXISCORRMON), as does a target outside the joint limits
 (software limit switch). Late or missing replies are counted cumulatively;
 at ``max_late`` (100) RSI stops. A first-order servo lag is optional.
 
+A KR C4 keeps its clock; this process may not (a loaded or virtual host can
+stall it for milliseconds). Its own stalls are not blamed on the host: a
+cycle that starts more than ``overrun_tolerance`` late re-anchors the clock at
+now (the robot's time stood still, IPOC advances by one cycle), and when the
+simulator wakes more than that after a reply deadline it gives the host that
+long again from its wake-up (a host frozen with it, e.g. on the same CPU, could
+not have answered). Both are counted (``overruns``, ``overslept``).
+
 Fault injection (seeded): ``drop_rate``, ``delay_ms``/``delay_rate``,
 bursts of ``burst_length`` dropped datagrams every ``burst_period`` cycles,
 ``duplicate_rate``, ``reorder_rate``, ``garbage_rate``.
@@ -84,6 +92,8 @@ class RsiSimulator:
         faults: fault injection.
         ipoc0: first IPOC (default: from the seed).
         trace: keep the last ``trace`` (IPOC, reply values) pairs for ``stats()["trace"]``.
+        overrun_tolerance: own lateness [s] after which the simulator re-anchors its
+            clock / extends a reply deadline (see the module docstring).
     """
 
     def __init__(self, host: tuple[str, int], mode: str = "velocity",
@@ -91,7 +101,7 @@ class RsiSimulator:
                  period: float = 0.004, servo_tau: float = 0.0, correction_limit_deg: float = 90.0,
                  min_deg: Sequence[float] = KR6_MIN_DEG, max_deg: Sequence[float] = KR6_MAX_DEG,
                  max_late: int = 100, faults: Faults | None = None, ipoc0: int | None = None,
-                 trace: int = 0):
+                 trace: int = 0, overrun_tolerance: float = 0.002):
         self.mode = check_mode(mode)
         self.host = (host[0], int(host[1]))
         self.period = float(period)
@@ -101,6 +111,7 @@ class RsiSimulator:
         self.min_deg = np.array(min_deg, dtype=float)
         self.max_deg = np.array(max_deg, dtype=float)
         self.max_late = int(max_late)
+        self.overrun_tolerance = float(overrun_tolerance)
         self.faults = faults or Faults()
         self._rng = random.Random(self.faults.seed)
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -132,7 +143,7 @@ class RsiSimulator:
         self.late_or_missing = 0
         self.c = {k: 0 for k in ("sent", "dropped", "garbage", "duplicated", "reordered", "delayed",
                                  "replies_ok", "late_replies", "missing_replies", "bad_replies",
-                                 "duplicate_replies", "foreign_replies", "cycles")}
+                                 "duplicate_replies", "foreign_replies", "cycles", "overruns", "overslept")}
         n = N_AXES
         self._last_cmd_v = None           # host's commanded velocity of the last reply [rad/s]
         self._last_ak = None
@@ -270,12 +281,21 @@ class RsiSimulator:
         do not turn a reply that came in time into a late one (a KR C4 is not late).
         """
         reply = None
+        deadline = t_end
+        woke = math.inf          # set when the deadline was extended (we overslept)
         while True:
             now = time.monotonic()
             self._flush(now)
             if now >= t_end:
                 got = self._recv()          # what arrived while we were not looking
                 if got is None:
+                    if reply is None and woke == math.inf and now - t_end > self.overrun_tolerance:
+                        # woke up this late: we were not running, nor maybe the host; it gets
+                        # its time again from now (a reply between deadline and now stays late)
+                        woke = now
+                        self.c["overslept"] += 1
+                        t_end = now + self.overrun_tolerance
+                        continue
                     return reply
             else:
                 nxt = t_end if not self._queue else min(t_end, self._queue[0][0])
@@ -294,7 +314,8 @@ class RsiSimulator:
             except RsiProtocolError:
                 self.c["bad_replies"] += 1
                 continue
-            if ipoc == expected and arrival <= t_end and not self.stopped and not self.paused:
+            in_time = arrival <= deadline or woke <= arrival <= t_end
+            if ipoc == expected and in_time and not self.stopped and not self.paused:
                 if reply is None:
                     reply = vals
                     if self._sent_at is not None and self._n_rtt < len(self._rtt):
@@ -405,7 +426,8 @@ class RsiSimulator:
                     self.restart(msg[1] if len(msg) > 1 else None)
                 control.send(self.stats())
             now = time.monotonic()
-            if now - t > 10 * self.period:      # fell far behind (debugger, suspend): resync
+            if now - t > self.overrun_tolerance:   # this process stalled: the robot's time stood still
+                self.c["overruns"] += 1
                 t = now
         return self.stats()
 

@@ -15,6 +15,7 @@
     ``~controllers`` (list[str], default []): controllers loaded and started at start-up
         (as a ``spawner`` would).
     ``~switch_interval`` (float, [s], default 0.0005): ``sys.setswitchinterval``.
+    ``~lock_memory`` (bool, default true): ``mlockall`` when paced in wall time (no page faults in the loop).
     ``~rt_priority`` (int, default 30 for paced hardware, 0 free-running): SCHED_FIFO priority
         of the loop thread; the process's other threads get it - 10 (0 = off; needs CAP_SYS_NICE,
         else a warning). Loading a controller runs under SCHED_OTHER.
@@ -46,7 +47,7 @@ from ..control.controller_base import ControllerEnv
 from ..control.controller_manager import STRICT, ControllerManager
 from ..control.controller_manager_ros import ControllerManagerRos, ros_param_source
 from ..control.joint_limits import JointLimitsArrays, load_joint_limits
-from ..control.realtime import normal_priority, set_process_fifo
+from ..control.realtime import lock_memory, normal_priority, set_process_fifo
 from ..exceptions import EtaslError
 
 KR6_JOINTS = [f"joint_a{i}" for i in range(1, 7)]
@@ -181,12 +182,21 @@ class ControlNode:
             rospy.logerr(self.cm.last_error)
 
     def spin(self) -> None:
+        if bool(getattr(self.hw, "realtime", True)) and rospy.get_param("~lock_memory", True):
+            err = lock_memory()          # before the task compiles: its code gets locked as it is mapped
+            if err:
+                rospy.logwarn(f"~lock_memory: mlockall refused ({err}); pages may be paged out")
         names = self._load_initial()
         self.hw.init()                       # RSI: blocks on the robot's first datagram
         threading.Thread(target=self._start_initial, args=(names,), daemon=True).start()
         sys.setswitchinterval(float(rospy.get_param("~switch_interval", 0.0005)))
         paced = bool(getattr(self.hw, "realtime", True))
         prio = int(rospy.get_param("~rt_priority", 30 if paced else 0))
+        if prio > 0 and not paced:
+            # a free-running loop never sleeps: under SCHED_FIFO it would starve the master and
+            # every other node on its CPU
+            rospy.logwarn(f"~rt_priority {prio} ignored: the loop is free-running (no wall-time pacing)")
+            prio = 0
         if prio > 0:
             err = set_process_fifo(prio, max(1, prio - 10))
             if err:

@@ -11,6 +11,7 @@ Plays a KR C4 at 4 ms against the host's RSI socket (see
     ~start_deg (list of 6 float, [0, -90, 90, 0, 90, 0]): start pose [deg].
     ~servo_tau (float, 0.0): servo lag [s].
     ~max_late (int, 100): late/missing replies that stop RSI.
+    ~realtime (bool, true): SCHED_FIFO 60 for the robot thread. ~cpu (int or "last", -1): pin it.
     ~drop_rate, ~delay_ms, ~delay_rate, ~burst_length, ~burst_period,
     ~duplicate_rate, ~reorder_rate, ~garbage_rate (fault injection), ~seed (int, 0).
 
@@ -20,7 +21,10 @@ prints the final stats as one JSON line; ``--control-stdio`` takes JSON
 commands (``["stats"]``, ``["pause"]``, ``["restart", start_deg|null]``,
 ``["stop"]``) on stdin and answers each with a JSON line of stats;
 ``--realtime`` (ROS: ``~realtime``, default true) asks for SCHED_FIFO priority (benches: the simulated
-controller should not be the one that is late).
+controller should not be the one that is late). ``--cpu`` (ROS: ``~cpu``, default -1) pins the robot
+thread to a CPU (an index or ``last``); ``smach_peg.launch`` puts it on the same CPU as the driver's I/O
+process, so a stall of that (virtual) CPU freezes robot and host together and the simulator, which
+re-anchors its clock after its own stalls, does not count the host late for them.
 """
 from __future__ import annotations
 
@@ -51,6 +55,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, default=None)
     p.add_argument("--trace", type=int, default=0, help="keep the last N replies in the stats")
     p.add_argument("--control-stdio", action="store_true")
+    p.add_argument("--cpu", default="-1", help="pin the robot thread to this CPU (index, -1 or 'last')")
     p.add_argument("--realtime", action="store_true",
                    help="run with SCHED_FIFO priority when allowed (it plays a real-time controller)")
     for k, t in _FAULTS.items():
@@ -65,12 +70,24 @@ def _start(text: str | Sequence[float]) -> list[float]:
     return vals
 
 
-def _realtime() -> None:
+def _realtime(realtime: bool, cpu="-1") -> None:
+    """SCHED_FIFO 60 and locked memory (``realtime``), and the CPU pin, for the calling thread."""
     import os
+    from ..control.realtime import lock_memory, parse_cpu, pin_thread_to_cpu
+    if realtime:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(60))
+        except (OSError, AttributeError) as e:
+            print(f"kuka_rsi_simulator: no real-time priority ({e})", file=sys.stderr)
+        err = lock_memory()
+        if err:
+            print(f"kuka_rsi_simulator: memory not locked ({err})", file=sys.stderr)
     try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(60))
-    except (OSError, AttributeError) as e:
-        print(f"kuka_rsi_simulator: no real-time priority ({e})", file=sys.stderr)
+        err = pin_thread_to_cpu(parse_cpu(cpu))
+    except ValueError as e:
+        err = str(e)
+    if err:
+        print(f"kuka_rsi_simulator: not pinned to cpu {cpu} ({err})", file=sys.stderr)
 
 
 def _run(cfg: dict, control=None, duration: float | None = None) -> dict:
@@ -91,8 +108,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         a = _parser().parse_args(argv)
         cfg = {k: getattr(a, k) for k in ("host", "port", "bind_host", "bind_port", "mode", "start_deg",
                                            "servo_tau", "max_late", "trace", *_FAULTS)}
-        if a.realtime:
-            _realtime()
+        _realtime(a.realtime, a.cpu)
         if a.control_stdio:
             _run(cfg, StdioControl(), a.duration)
         else:
@@ -106,6 +122,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     cfg = {k: rospy.get_param("~" + k, getattr(d, k)) for k in
            ("host", "port", "bind_host", "bind_port", "mode", "start_deg", "servo_tau", "max_late", *_FAULTS)}
     realtime = bool(rospy.get_param("~realtime", True))
+    cpu = str(rospy.get_param("~cpu", -1))
     stop = _Stop()
 
     def robot() -> None:
@@ -113,7 +130,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         # (the call applies to the calling thread) and rospy's threads may not hold the GIL long
         if realtime:
             sys.setswitchinterval(1e-4)
-            _realtime()
+        _realtime(realtime, cpu)
         stop.result.update(_run(cfg, stop))
     th = threading.Thread(target=robot, daemon=True)
     th.start()

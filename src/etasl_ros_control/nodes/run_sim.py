@@ -1,11 +1,12 @@
 """``make sim``: the full simulated peg-in-hole job, headless, with its result printed.
 
-Runs ``roslaunch etasl_ros_control smach_peg.launch sim:=true hardware:=integrator``
-(simulated axes paced at 250 Hz; ``SIM_ARGS="hardware:=kuka_rsi"`` runs the RSI
-simulator behind the real KUKA RSI driver instead) on its own ROS master (a free
-port, so it never disturbs a running system) with ``exit_on_done:=true latest:=sim-latest``, then prints the summary of
-``results/sim-latest/report.json``. Extra ``name:=value`` arguments go to the
-launch (e.g. ``make sim SIM_ARGS="peg_set:=d9 seed:=3"``).
+Runs ``roslaunch etasl_ros_control smach_peg.launch sim:=true`` with the launch's
+default ``hardware:=kuka_rsi``: the RSI simulator plays the KR C4 behind the real
+KUKA RSI driver (``SIM_ARGS="hardware:=integrator"`` runs the simulated axes inside
+the control node instead), on its own ROS master (a free port, so it never disturbs
+a running system) with ``exit_on_done:=true latest:=sim-latest``, then prints the
+summary of ``results/sim-latest/report.json``. Extra ``name:=value`` arguments go
+to the launch (e.g. ``make sim SIM_ARGS="peg_set:=d9 seed:=3"``).
 
 Exit code 0 when all pegs were inserted, 1 otherwise, 2 when the launch failed.
 """
@@ -33,10 +34,8 @@ def main(argv: list[str] | None = None) -> int:
     env = isolated_ros_env(port)
     if os.path.exists(REPORT):
         os.remove(REPORT)
-    # hardware: the integrator, paced in real time. The RSI path (SIM_ARGS="hardware:=kuka_rsi",
-    # the launch's default) has 4 ms deadlines that this shared VM misses in bursts: after 100
-    # late replies the simulated KR C4 stops RSI, as a real one does, in some runs (README).
-    defaults = {"sim": "true", "hardware": "integrator", "exit_on_done": "true", "latest": "sim-latest",
+    # hardware: the launch's default (kuka_rsi: the real driver against the RSI simulator)
+    defaults = {"sim": "true", "exit_on_done": "true", "latest": "sim-latest",
                 "rt_priority": "30", "report_dir": os.path.join(PKG, "results")}
     given = {a.split(":=", 1)[0] for a in args if ":=" in a}
     launch_args = [f"{k}:={v}" for k, v in defaults.items() if k not in given] + args

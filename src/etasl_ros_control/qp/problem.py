@@ -32,7 +32,6 @@ import os
 import shutil
 import subprocess
 import tempfile
-from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -208,7 +207,7 @@ def build_function(ctx: TaskContext, limits: JointLimitsArrays, dt: float,
     def local(exprs: list[ca.SX], group: str) -> list[ca.SX]:
         return ca.substitute(exprs, [t], [t - tstart[gi[group]]])
 
-    val, src, lo, hi, lo_t, hi_t, Ks = [], [], [], [], [], [], []
+    val, src, lo, hi, Ks = [], [], [], [], []
     for i in order:
         r = rows[i]
         K = r.K if r.K is not None else ca.SX(cfg.K)
@@ -340,16 +339,28 @@ def build_post_function(layout: Layout, dt: float) -> ca.Function:
 
 
 def _substitute_constants(outs: list[ca.SX]) -> list[ca.SX]:
-    """Replace make_constant symbols by their expressions (after differentiation)."""
+    """Replace make_constant symbols by their expressions (after differentiation).
+
+    Only the constants the outputs use are substituted (the registry holds every
+    constant the process ever made); repeated because a constant's expression may
+    itself contain constants.
+    """
     subs = _fn.CONST_SUBS
     if not subs:
         return outs
-    syms = [s for s, _ in subs]
-    exprs = [e for _, e in subs]
     for _ in range(len(subs) + 1):
-        if not any(ca.depends_on(o, s) for o in outs for s in syms if o.numel() and s.numel()):
+        used = {}
+        for o in outs:
+            if o.numel():
+                for v in ca.symvar(o):
+                    name = v.name()
+                    if name not in subs:          # element k of a vector symbol: "<name>_<k>"
+                        name = name.rsplit("_", 1)[0]
+                    if name in subs and name not in used:
+                        used[name] = subs[name]
+        if not used:
             break
-        outs = ca.substitute(outs, syms, exprs)
+        outs = ca.substitute(outs, [s for s, _ in used.values()], [e for _, e in used.values()])
     return outs
 
 

@@ -36,21 +36,37 @@ HOME = np.radians([0.0, -90.0, 90.0, 0.0, 90.0, 0.0])
 
 
 @dataclasses.dataclass
-class OfflineConfig:
-    """Parameters of one offline run.
+class CellRunConfig:
+    """What every offline run on the simulated peg cell shares.
 
     Attributes:
         peg_set: loose | d9 | h6.
         seed: scene seed (diameters, camera noise, grasp residual).
         noise: camera noise (and the gripper's centring residual) on/off.
-        speed: task ``speed`` input.
-        n_pegs: pegs to insert (1..5).
         n_scans: camera scans averaged per part pose.
         gripper_time_s: open/close duration [s].
         dt: control period [s].
+        task_params: overrides for the task file's globals / DEFAULTS.
+    """
+
+    peg_set: str = "h6"
+    seed: int = 1
+    noise: bool = True
+    n_scans: int = 8
+    gripper_time_s: float = 0.57
+    dt: float = 0.004
+    task_params: dict = dataclasses.field(default_factory=dict)
+
+
+@dataclasses.dataclass
+class OfflineConfig(CellRunConfig):
+    """One offline run of the hand-written peg task (fields of :class:`CellRunConfig` plus these).
+
+    Attributes:
+        speed: task ``speed`` input.
+        n_pegs: pegs to insert (1..5).
         event_timeout_s: simulated time a stage may take before the run aborts [s].
         max_retries: insertions retried from line-up after a force cap.
-        task_params: overrides for the task file's DEFAULTS.
         record: keep per-cycle samples (for plots).
         stop_at_s: request a stop at this simulated time (fault test); None = never.
         hole_bias_m: offset [m] (base frame) added to the measured bar position in the
@@ -58,17 +74,10 @@ class OfflineConfig:
         bias_scans: how many scans get ``hole_bias_m``.
     """
 
-    peg_set: str = "h6"
-    seed: int = 1
-    noise: bool = True
     speed: float = 1.0
     n_pegs: int = 5
-    n_scans: int = 8
-    gripper_time_s: float = 0.57
-    dt: float = 0.004
     event_timeout_s: float = 15.0
     max_retries: int = 1
-    task_params: dict = dataclasses.field(default_factory=dict)
     record: bool = True
     stop_at_s: Optional[float] = None
     hole_bias_m: tuple = (0.0, 0.0, 0.0)

@@ -1,6 +1,6 @@
 """KUKA RSI host driver: XML value types, UDP socket, protocol link, RobotHW."""
-from .rsi_hw import KR6_JOINTS, KukaRsiHW, tune_python_for_realtime
+from .rsi_hw import KR6_JOINTS, KukaRsiHW
 from .rsi_xml import MODES, RsiState, format_reply, format_state, parse_ipoc, parse_reply
 
-__all__ = ["KR6_JOINTS", "KukaRsiHW", "tune_python_for_realtime", "MODES", "RsiState", "format_reply",
+__all__ = ["KR6_JOINTS", "KukaRsiHW", "MODES", "RsiState", "format_reply",
            "format_state", "parse_ipoc", "parse_reply"]

@@ -18,6 +18,7 @@ Units: rad, rad/s inside; degrees only on the wire; time in s (monotonic).
 """
 from __future__ import annotations
 
+import collections
 import math
 import time
 
@@ -28,6 +29,9 @@ from ...exceptions import HardwareInterfaceError, RsiProtocolError
 from .guard import PositionGuard
 from .rsi_xml import N_AXES, RAD2DEG, REPLY_DECIMALS, RsiState, check_mode, format_reply, parse_ipoc
 from .udp import RsiUdpSocket
+
+#: late/missed replies kept with their wall time in ``RsiLink.late_log``
+LATE_LOG_LEN = 32
 
 CONNECTING, RUNNING, ERROR, CLOSED = "connecting", "running", "error", "closed"
 
@@ -120,6 +124,8 @@ class RsiLink:
         self._answer_in_error = False
         self._assumed_lost = 0
         self._last_send_time = 0.0
+        #: the last late/missed replies: (time.time() [s], kind, latency [s]); diagnostics only
+        self.late_log: collections.deque = collections.deque(maxlen=LATE_LOG_LEN)
 
     # state ------------------------------------------------------------
     @property
@@ -198,6 +204,7 @@ class RsiLink:
         c = self.counters
         if self.pending_ipoc is not None:
             c["missed_replies"] += 1   # the previous datagram was never answered
+            self.late_log.append((time.time(), "missed", time.monotonic() - self.rx_time))
             self.pending_ipoc = None
         now = time.monotonic()
         deadline = now + timeout
@@ -410,6 +417,7 @@ class RsiLink:
         self._last_send_time = self.rx_time + lat
         if lat > self.late_reply:
             c["late_replies"] += 1
+            self.late_log.append((time.time(), "late", lat))
 
     def close(self) -> None:
         if self.state != CLOSED:

@@ -22,9 +22,7 @@ child every 50 cycles and on every status change.
 """
 from __future__ import annotations
 
-import gc
 import math
-import sys
 from typing import Callable, Sequence
 
 import numpy as np
@@ -32,23 +30,12 @@ import numpy as np
 from ...control.hardware_interface import (JOINT_STATE_INTERFACE, POSITION_JOINT_INTERFACE,
                                            VELOCITY_JOINT_INTERFACE, RobotHW)
 from ...control.joint_limits import JointLimitsArrays
+from ...control.realtime import tune_interpreter
 from ...exceptions import HardwareInterfaceError
 from .link import RsiLink
 from .rsi_xml import check_mode
 
 KR6_JOINTS = ("joint_a1", "joint_a2", "joint_a3", "joint_a4", "joint_a5", "joint_a6")
-
-
-def tune_python_for_realtime(switch_interval: float = 0.0005, freeze_gc: bool = True) -> None:
-    """Shorten the GIL switch interval [s] and move start-up objects out of the GC's reach.
-
-    Call again (``freeze_gc=True``) after the rest of the process is built, so
-    its objects are frozen too; the collector then only scans per-cycle garbage.
-    """
-    sys.setswitchinterval(switch_interval)
-    if freeze_gc:
-        gc.collect()
-        gc.freeze()
 
 
 class KukaRsiHW(RobotHW):
@@ -72,7 +59,9 @@ class KukaRsiHW(RobotHW):
             process made 11 % of inline replies late, none in a child).
         reply_deadline: (io_process) how long the child waits for the
             controller's command before it sends a braking step itself [s].
-        tune_python: call ``tune_python_for_realtime()`` in ``init()``.
+        tune_python: call ``control.realtime.tune_interpreter()`` in ``init()``.
+        io_cpu: (io_process) CPU the I/O child is pinned to: an index, -1 (none) or
+            ``"last"``. On a real host give it an isolated CPU (``isolcpus``).
 
     Attributes:
         counters: diagnostics counters (name -> int), updated every cycle.
@@ -88,7 +77,7 @@ class KukaRsiHW(RobotHW):
                  robot_host: str = "", robot_port: int = 0, period: float = 0.004, timeout: float = 1.0,
                  correction_limit_deg: float = 90.0, max_consecutive_faults: int = 25,
                  late_reply: float = 0.0035, auto_reconnect: bool = False, io_process: bool = True,
-                 reply_deadline: float = 0.0025, tune_python: bool = True):
+                 reply_deadline: float = 0.0025, tune_python: bool = True, io_cpu: int | str = -1):
         # the stock (position-mode) RSI also takes position commands: PositionJointInterface
         ifaces = (JOINT_STATE_INTERFACE, VELOCITY_JOINT_INTERFACE) + \
             ((POSITION_JOINT_INTERFACE,) if check_mode(mode) == "position" else ())
@@ -112,7 +101,8 @@ class KukaRsiHW(RobotHW):
                   auto_reconnect=auto_reconnect)
         if io_process:
             from .rsi_process import RsiProcessLink
-            self._link = RsiProcessLink(kw, reply_deadline=reply_deadline)
+            from ...control.realtime import parse_cpu
+            self._link = RsiProcessLink(kw, reply_deadline=reply_deadline, cpu=parse_cpu(io_cpu))
         else:
             self._link = RsiLink(**kw)
         self.counters = self._link.counters
@@ -134,6 +124,11 @@ class KukaRsiHW(RobotHW):
     @property
     def command_position(self) -> np.ndarray:
         return self._link.command_position
+
+    @property
+    def late_log(self) -> list:
+        """The last late or missed replies as ``(time.time() [s], "late"|"missed", latency [s])``."""
+        return list(self._link.late_log)
 
     @property
     def last_command_velocity(self) -> np.ndarray:
@@ -169,7 +164,7 @@ class KukaRsiHW(RobotHW):
         self._zero = np.zeros(len(self.joint_names))
         self._link.reply(self._zero)        # hold still until the controller runs
         if self.tune_python:
-            tune_python_for_realtime()
+            tune_interpreter()
 
     def restart(self) -> None:
         """Explicit restart after an error: the next valid datagram re-latches everything."""

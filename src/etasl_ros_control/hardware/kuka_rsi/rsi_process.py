@@ -59,15 +59,18 @@ class RsiProcessLink:
         reply_deadline: the child waits this long after a datagram for the
             command before braking on its own [s].
         start_timeout: how long to wait for the child to bind [s].
+        cpu: CPU the child is pinned to (-1: none). With the RSI simulator on the
+            same CPU, a stall of that (virtual) CPU freezes robot and host alike.
     """
 
-    def __init__(self, link_kwargs: dict, reply_deadline: float = 0.0025, start_timeout: float = 30.0):
+    def __init__(self, link_kwargs: dict, reply_deadline: float = 0.0025, start_timeout: float = 30.0,
+                 cpu: int = -1):
         lim = link_kwargs["limits"]
         cfg = dict(link_kwargs, limits=dict(names=list(lim.names), min_position=list(lim.min_position),
                                             max_position=list(lim.max_position),
                                             max_velocity=list(lim.max_velocity),
                                             max_acceleration=list(lim.max_acceleration)),
-                   reply_deadline=reply_deadline)
+                   reply_deadline=reply_deadline, cpu=int(cpu))
         self._sock, child = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
         src = str(Path(__file__).resolve().parents[3])
         env = dict(os.environ, PYTHONPATH=src + os.pathsep + os.environ.get("PYTHONPATH", ""))
@@ -86,6 +89,8 @@ class RsiProcessLink:
         #: velocity of the last reply the child actually sent [rad/s] (the parent's command or its braking step)
         self.last_command = np.zeros(N_AXES)
         self.address: tuple[str, int] = ("", 0)
+        #: the child's last late/missed replies: [time.time() s, kind, latency s]
+        self.late_log: list = []
         #: time.monotonic() at which the child received the current datagram [s]
         self.rx_time = 0.0
         self._ipoc: int | None = None
@@ -114,6 +119,8 @@ class RsiProcessLink:
         self.state = msg["state"]
         if "address" in msg:
             self.address = tuple(msg["address"])
+        if "late_log" in msg:
+            self.late_log = msg["late_log"]
 
     def _state(self) -> None:
         vals = _STATE.unpack_from(self._buf)
@@ -192,6 +199,7 @@ def _json_default(o):
 # ---------------------------------------------------------------------- child
 def _child(fd: int, cfg: dict) -> None:
     from ...control.joint_limits import JointLimitsArrays
+    from ...control.realtime import lock_memory, pin_thread_to_cpu
     from .link import RsiLink
 
     sock = socket.socket(fileno=fd)
@@ -199,11 +207,18 @@ def _child(fd: int, cfg: dict) -> None:
     rlist = (sock,)
     lim = cfg.pop("limits")
     deadline = float(cfg.pop("reply_deadline"))
+    cpu = int(cfg.pop("cpu", -1))
     limits = JointLimitsArrays(lim["names"], *(np.array(lim[k], dtype=float) for k in (
         "min_position", "max_position", "max_velocity", "max_acceleration")))
 
+    sent_log = [0]
+
     def status(extra: dict | None = None) -> None:
         msg = {"counters": link.counters, "fault": link.fault, "state": link.state}
+        n_late = link.counters["late_replies"] + link.counters["missed_replies"]
+        if n_late != sent_log[0]:      # only when it changed: a late reply is rare
+            msg["late_log"] = list(link.late_log)
+            sent_log[0] = n_late
         if extra:
             msg.update(extra)
         sock.send(b"K" + json.dumps(msg).encode())
@@ -218,9 +233,11 @@ def _child(fd: int, cfg: dict) -> None:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(50))
     except (OSError, AttributeError):
         pass
+    pin_error = pin_thread_to_cpu(cpu)
+    lock_error = lock_memory()
     gc.collect()
     gc.freeze()
-    status({"address": list(link.address)})
+    status({"address": list(link.address), "pin_error": pin_error, "lock_error": lock_error})
     out = bytearray(_STATE.size)
     buf = bytearray(_MAXMSG)
     last = (link.state, link.fault)
@@ -283,4 +300,8 @@ def _child(fd: int, cfg: dict) -> None:
 
 
 if __name__ == "__main__":
+    import signal
+    # Ctrl-C reaches the whole process group: the parent ends the child (``X`` or a
+    # closed socket), so the child keeps answering the robot until then
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     _child(int(sys.argv[1]), json.loads(sys.argv[2]))
