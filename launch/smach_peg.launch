@@ -14,6 +14,7 @@
   <arg name="peg_set" default="h6" doc="loose | d9 | h6"/>
   <arg name="seed" default="1"/>
   <arg name="noise" default="true" doc="camera noise (sigma 0.2 mm, 0.05 deg)"/>
+  <arg name="grasp_residual" default="$(arg noise)" doc="gripper centring residual (0.05 mm, 0.05 deg per axis); follows noise"/>
   <arg name="n_scans" default="8" doc="camera scans averaged per request"/>
   <arg name="n_pegs" default="5"/>
   <arg name="plot" default="false" doc="rqt_plot of the joint velocities, as the original"/>
@@ -24,10 +25,23 @@
   <arg name="exit_on_done" default="false" doc="end the launch when the report is written"/>
   <arg name="stage_timeout" default="20.0" doc="[s] ROS time per motion stage"/>
   <arg name="rt_priority" default="0" doc="SCHED_FIFO priority of the control loop (0: none)"/>
+  <!-- fault injection (README "Fault injection"; nodes/fault_injector.py) -->
+  <arg name="fault" default="" doc="'' | gripper_down | netft_silent | stop | camera_nan | camera_jump | missing_peg | rsi_burst"/>
+  <arg name="fault_at" default="" doc="peg_sequence state at which the fault fires (e.g. INSERT_1); '' = at the start"/>
+  <arg name="fault_part" default="peg_1" doc="camera_nan / camera_jump: the part whose poses break"/>
+  <arg name="fault_scans" default="0" doc="camera_nan / camera_jump: scans broken (0 = every scan)"/>
+  <arg name="fault_duration" default="0.0" doc="[s] wall: gripper_down / netft_silent / camera faults end after this (0 = lasting)"/>
+  <arg name="missing_pegs" default="[]" doc="pegs not in the rack, e.g. [2] (sim only)"/>
+  <arg name="rsi_burst_length" default="0" doc="RSI simulator: datagrams lost per burst (0 = none)"/>
+  <arg name="rsi_burst_period" default="0" doc="RSI simulator: cycles (4 ms) between burst starts"/>
+  <arg name="camera_fault" value="$(eval arg('fault')[len('camera_'):] + ':' + arg('fault_part') + ':' + str(arg('fault_scans')) if arg('fault').startswith('camera_') and not arg('fault_at') else '')"/>
+
   <!-- device addresses -->
   <arg name="rsi_port" default="49152" doc="host RSI UDP port"/>
   <arg name="rsi_io_process" default="true" doc="RSI socket I/O in a child process (answers in time on a loaded host)"/>
   <arg name="rsi_bind" default="$(eval '127.0.0.1' if arg('sim') else '0.0.0.0')"/>
+  <arg name="rsi_cpu" default="$(eval 'last' if arg('sim') else '-1')"
+       doc="CPU of the RSI I/O process (and, with sim, of the RSI simulator): index, last or -1 (none)"/>
   <arg name="gripper_transport" default="tcp" doc="tcp (Modbus TCP) or rtu (serial)"/>
   <arg name="gripper_address" default="$(eval '127.0.0.1' if arg('sim') or not arg('connected') else '192.168.1.11')"/>
   <arg name="gripper_port" default="$(eval 5020 if arg('sim') or not arg('connected') else 502)"/>
@@ -54,7 +68,7 @@
     <param name="realtime" value="$(eval not arg('use_sim_time'))"/>
     <param name="joint_limits_file" value="$(find etasl_ros_control)/config/joint_limits.yaml"/>
     <param name="rt_priority" value="$(arg rt_priority)"/>
-    <rosparam param="rsi" subst_value="true">{bind_host: $(arg rsi_bind), bind_port: $(arg rsi_port), io_process: $(arg rsi_io_process)}</rosparam>
+    <rosparam param="rsi" subst_value="true">{bind_host: $(arg rsi_bind), bind_port: $(arg rsi_port), io_process: $(arg rsi_io_process), io_cpu: '$(arg rsi_cpu)'}</rosparam>
   </node>
   <node if="$(eval arg('sim') and arg('hardware') == 'kuka_rsi')" name="kuka_rsi_simulator" pkg="etasl_ros_control"
         type="kuka_rsi_simulator" output="log"
@@ -62,6 +76,10 @@
     <!-- like the KRL program, RSI starts once the host is listening (its UDP port is bound) -->
     <param name="host" value="127.0.0.1"/>
     <param name="port" value="$(arg rsi_port)"/>
+    <param name="burst_length" value="$(arg rsi_burst_length)"/>   <!-- fault injection: lost datagrams -->
+    <param name="burst_period" value="$(arg rsi_burst_period)"/>
+    <!-- same CPU as the driver's I/O process: a stall of that CPU freezes robot and host alike -->
+    <param name="cpu" value="$(arg rsi_cpu)" type="str"/>
   </node>
   <node name="jsc_spawner" pkg="etasl_ros_control" type="spawner" output="screen" args="joint_state_controller"/>
   <node name="etasl_spawner" pkg="etasl_ros_control" type="spawner" output="screen" args="--timeout 60 etasl_controller_cmd"/>
@@ -97,7 +115,10 @@
       <param name="peg_set" value="$(arg peg_set)"/>
       <param name="seed" value="$(arg seed)"/>
       <param name="noise" value="$(arg noise)"/>
+      <param name="grasp_residual" value="$(arg grasp_residual)"/>
       <param name="camera_prefix" value="$(arg camera_prefix)"/>
+      <param name="camera_fault" value="$(arg camera_fault)"/>
+      <rosparam param="missing_pegs" subst_value="true">$(arg missing_pegs)</rosparam>
     </node>
     <node name="sim_bridge" pkg="etasl_ros_control" type="sim_bridge" output="log"/>
   </group>
@@ -125,6 +146,15 @@
     <param name="latest" value="$(arg latest)"/>
     <param name="wrench_topic" value="/etasl_controller_cmd/netft_data"/>
     <param name="exit_on_done" value="$(arg exit_on_done)"/>
+  </node>
+
+  <node if="$(eval arg('fault') != '')" name="fault_injector" pkg="etasl_ros_control" type="fault_injector" output="screen">
+    <param name="fault" value="$(arg fault)"/>
+    <param name="fault_at" value="$(arg fault_at)"/>
+    <param name="part" value="$(arg fault_part)"/>
+    <param name="scans" value="$(arg fault_scans)"/>
+    <param name="duration" value="$(arg fault_duration)"/>
+    <param name="detail" value="$(eval {'missing_peg': 'missing_pegs ' + str(arg('missing_pegs')), 'rsi_burst': 'RSI bursts of %s datagrams every %s cycles' % (arg('rsi_burst_length'), arg('rsi_burst_period'))}.get(arg('fault'), ''))"/>
   </node>
 
   <node if="$(arg record)" name="record" pkg="rosbag" type="record"

@@ -103,3 +103,30 @@ def test_transient_comm_fault_is_tolerated_and_a_lasting_one_aborts(roscore):
     r = run_case(roscore.env, {"comm_fault_s": 1e9})
     assert r["result"]["outcome"] == "aborted" and "0x09 (no communication)" in r["result"]["reason"]
     assert r["commands"][-1] == STOP_CMD
+
+
+def test_scan_filter_rejects_nan_and_outliers_by_the_median():
+    import numpy as np
+
+    from etasl_ros_control.sequence.states import filter_scan_poses
+    rng = np.random.default_rng(5)
+    P = np.array([0.5, 0.1, 0.02]) + rng.normal(0.0, 0.2e-3, (8, 3))
+    Q = np.tile([0.0, 0.0, 0.0, 1.0], (8, 1)) + np.r_[rng.normal(0.0, 4e-4, (8, 3)).T, np.zeros((1, 8))].T
+    P[1, 0] += 0.10                      # a 10 cm jump
+    P[4] = np.nan                        # NaN pose
+    Q[6] = [0.0, 0.0, np.sin(0.1), np.cos(0.1)]    # 0.2 rad turned
+    good, nonfinite, outliers = filter_scan_poses(P, Q)
+    assert (nonfinite, outliers) == (1, 2)
+    assert good.tolist() == [True, False, True, True, False, True, False, True]
+    # a majority of jumps moves the median: everything that disagrees with it is an outlier
+    P2 = np.zeros((3, 3))
+    P2[1:, 0] = 0.1
+    assert filter_scan_poses(P2, np.tile([0.0, 0.0, 0.0, 1.0], (3, 1)))[0].tolist() == [False, True, True]
+    assert filter_scan_poses(np.full((2, 3), np.nan), np.zeros((2, 4)))[1:] == (2, 0)
+
+
+def test_fault_injector_helpers():
+    from etasl_ros_control.nodes.fault_injector import camera_spec, state_reached
+    assert camera_spec("camera_jump", "peg_2", 3) == "jump:peg_2:3"
+    assert state_reached("INSERT_1", "INSERT_1") and not state_reached("INSERTION_LINEUP_1", "INSERT_1")
+    assert state_reached("WAITING", "") and not state_reached("", "")

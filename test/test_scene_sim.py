@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from etasl_ros_control.devices.peg_geometry import ContactState, load_layout, make_transform
-from etasl_ros_control.devices.scene_sim import SceneSim, gripper_closed, rotation_from_vector
+from etasl_ros_control.devices.scene_sim import SceneSim, gripper_closed, parse_camera_faults, rotation_from_vector
+from etasl_ros_control.exceptions import InputError
 
 TIP_TO_FT = 0.2393 - 0.0333   # ft_frame is this far behind peg_tip along the tool z [m]
 
@@ -74,6 +75,34 @@ def test_scan_noise_statistics(layout):
     dp = np.array([sim.scan()["peg_3"][:3, 3] - T_true[:3, 3] for _ in range(1500)])
     assert np.allclose(dp.std(axis=0), 0.2e-3, rtol=0.1)
     assert np.allclose(dp.mean(axis=0), 0.0, atol=0.03e-3)
+
+
+def test_missing_peg_is_not_seen_and_not_grasped(layout):
+    sim = SceneSim(layout, seed=3, missing=[2])
+    assert set(sim.scan()) == {"peg_1", "peg_3", "peg_4", "peg_5", "bar"}
+    assert sim.state()["pegs"]["peg_2"]["state"] == "missing"
+    grasp(sim, 1)                        # the gripper closes where peg 2 should be
+    assert sim.attached is None and sim.state()["attached"] is None
+    with pytest.raises(InputError, match="1..5"):
+        SceneSim(layout, missing=[6])
+
+
+def test_camera_faults_break_the_next_scans_of_one_part(layout):
+    sim = SceneSim(layout, seed=3, noise=False)
+    clean = sim.scan()
+    sim.set_camera_faults(parse_camera_faults("jump:peg_1:2, nan:bar", sim.part_names()))
+    for _ in range(2):
+        s = sim.scan()
+        assert np.allclose(s["peg_1"][:3, 3] - clean["peg_1"][:3, 3], (0.10, 0.0, 0.0))
+        assert np.all(np.isnan(s["bar"][:3, :])) and np.allclose(s["peg_2"], clean["peg_2"])
+    s = sim.scan()
+    assert np.allclose(s["peg_1"], clean["peg_1"]) and np.all(np.isnan(s["bar"][:3, :]))
+    assert sim.state()["camera_faults"] == [{"fault": "jump:peg_1:2", "applied": 2},
+                                            {"fault": "nan:bar:0", "applied": 3}]
+    assert parse_camera_faults("") == []
+    for bad in ("blur:peg_1", "nan:peg_9", "jump:peg_1:x", "nan"):
+        with pytest.raises(InputError):
+            parse_camera_faults(bad, sim.part_names())
 
 
 def test_gripper_closed_rule():

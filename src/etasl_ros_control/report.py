@@ -11,6 +11,9 @@ Keys of ``report.json`` (units in the names; ``null`` where unknown):
   :mod:`etasl_ros_control.sequence.lower_bound`), ``lb_ratio``.
 * ``limit_violations``, ``saturation_events``, ``late_rsi_replies``.
 * ``cycle_compute_ms``: ``{p50, p99, max}``; ``switch_latency_ms``: ``{p50, max, n}``.
+* Fault keys (added by ``nodes/run_report.py``, see there): ``final_joint_speed_max`` [rad/s],
+  ``robot_stopped``, ``faults_injected``, ``input_faults``, ``camera_faults``, ``missing_pegs``,
+  ``pose_republisher``, ``rsi_counters``.
 * ``plots``: file names of the PNGs written next to the JSON:
   ``joints.png`` (positions, velocities, accelerations against the limits,
   thesis Figs. 6.4-6.6), ``path.png`` (gripper Cartesian path, Fig. 6.7),

@@ -28,11 +28,12 @@ from .peg_geometry import (ContactState, PegLayout, contact_rule, depth_error, i
                            insertion_passed, invert_transform, lateral_error, radial_clearance,
                            tilt_angle)
 
-__all__ = ["ToolKinematics", "CameraModel", "Peg", "Hole", "SceneSim", "gripper_closed",
-           "rotation_from_vector", "DEFAULT_ROBOT_URDF", "ARM_JOINTS"]
+__all__ = ["ToolKinematics", "CameraModel", "CameraFault", "parse_camera_faults", "Peg", "Hole", "SceneSim",
+           "gripper_closed", "rotation_from_vector", "DEFAULT_ROBOT_URDF", "ARM_JOINTS", "CAMERA_JUMP_M"]
 
 DEFAULT_ROBOT_URDF = Path(__file__).resolve().parents[3] / "urdf" / "kr6r900sixx.urdf"
 ARM_JOINTS = ("joint_a1", "joint_a2", "joint_a3", "joint_a4", "joint_a5", "joint_a6")
+CAMERA_JUMP_M = 0.10      # [m] default displacement of a ``jump`` camera fault (camera x)
 
 
 def rotation_from_vector(w: np.ndarray) -> np.ndarray:
@@ -147,6 +148,71 @@ class CameraModel:
         return noisy
 
 
+@dataclasses.dataclass
+class CameraFault:
+    """A broken measurement of one part, applied to the following scans (fault injection).
+
+    Attributes:
+        kind: ``nan`` (every pose entry NaN) or ``jump`` (position displaced by ``jump_m``
+            along the camera x axis).
+        part: part name (``peg_i`` or ``bar``).
+        scans: scans affected from now on (0: every scan).
+        jump_m: displacement of a ``jump`` [m].
+        applied: scans this fault has broken so far.
+    """
+
+    kind: str
+    part: str
+    scans: int = 0
+    jump_m: float = CAMERA_JUMP_M
+    applied: int = 0
+
+    @property
+    def active(self) -> bool:
+        return self.scans <= 0 or self.applied < self.scans
+
+    def apply(self, T_camera_part: np.ndarray) -> np.ndarray:
+        """The broken measurement of ``T_camera_part`` (and count it)."""
+        self.applied += 1
+        T = T_camera_part.copy()
+        if self.kind == "nan":
+            T[:3, :] = math.nan
+        else:
+            T[0, 3] += self.jump_m
+        return T
+
+    def spec(self) -> str:
+        return f"{self.kind}:{self.part}:{self.scans}"
+
+
+def parse_camera_faults(spec: str, parts: Sequence[str] = ()) -> list[CameraFault]:
+    """Camera faults from ``'kind:part[:scans]'``, comma separated ('' = none).
+
+    ``kind`` is ``nan`` or ``jump``; ``scans`` how many following scans are broken
+    (omitted or 0: all of them), e.g. ``'jump:peg_1:2,nan:bar'``.
+
+    Raises:
+        InputError: unknown kind or part (``parts``: the valid names; empty = any), bad count.
+    """
+    out = []
+    for item in (x.strip() for x in str(spec or "").split(",")):
+        if not item:
+            continue
+        f = item.split(":")
+        if len(f) not in (2, 3) or f[0] not in ("nan", "jump"):
+            raise InputError(f"camera fault '{item}': expected 'nan|jump:<part>[:<scans>]'")
+        if parts and f[1] not in parts:
+            raise InputError(f"camera fault '{item}': unknown part '{f[1]}'; valid: {', '.join(parts)}")
+        try:
+            n = int(f[2]) if len(f) == 3 and f[2] != "" else 0
+        except ValueError:
+            raise InputError(f"camera fault '{item}': scans must be an integer, got '{f[2]}'") from None
+        if n < 0:
+            raise InputError(f"camera fault '{item}': scans must be >= 0")
+        out.append(CameraFault(f[0], f[1], n))
+    return out
+
+
 def gripper_closed(gACT: int, gPR: int, gOBJ: int, close_request_min: int, previous: bool) -> bool:
     """Gripper state from Robotiq2FGripper_robot_input fields.
 
@@ -179,7 +245,7 @@ class Peg:
     name: str
     diameter: float
     T_base: np.ndarray
-    state: str = "in_rack"          # in_rack | grasped | inserted | jammed | dropped
+    state: str = "in_rack"          # in_rack | grasped | inserted | jammed | dropped | missing
     hole: Optional[str] = None
     lateral_at_entry: float = math.nan
     depth: float = math.nan
@@ -196,9 +262,12 @@ class SceneSim:
         layout: the cell layout (:func:`peg_geometry.load_layout`).
         seed: overrides ``layout.seed`` (diameters seed, seed+1 camera, seed+2 grasp).
         noise: overrides ``layout.camera.noise``.
+        missing: pegs (1-based numbers) that are not in the rack (fault injection): state
+            ``missing``, the camera does not see them and the gripper closes on nothing.
     """
 
-    def __init__(self, layout: PegLayout, seed: Optional[int] = None, noise: Optional[bool] = None):
+    def __init__(self, layout: PegLayout, seed: Optional[int] = None, noise: Optional[bool] = None,
+                 missing: Sequence[int] = ()):
         self.layout = layout
         self.seed = layout.seed if seed is None else int(seed)
         rng = np.random.default_rng(self.seed)
@@ -207,6 +276,11 @@ class SceneSim:
         d_pegs = layout.bands[layout.peg_set].draw(rng, n)
         self.holes = [Hole(f"hole_{i + 1}", T.copy(), float(d)) for i, (T, d) in enumerate(zip(layout.T_base_holes, d_holes))]
         self.pegs = [Peg(f"peg_{i + 1}", float(d_pegs[i]), layout.T_base_peg_in_slot(i)) for i in range(n)]
+        for k in missing:
+            if not 1 <= int(k) <= n:
+                raise InputError(f"missing peg {k}: valid peg numbers are 1..{n}")
+            self.pegs[int(k) - 1].state = "missing"
+        self.camera_faults: list[CameraFault] = []
         cam = layout.camera
         self.camera = CameraModel(cam.T_base_camera, cam.sigma_position, cam.sigma_angle,
                                   cam.noise if noise is None else noise, self.seed + 1)
@@ -240,9 +314,21 @@ class SceneSim:
                 return h.T_base.copy()
         raise InputError(f"unknown part '{name}'; valid: {', '.join(self.part_names())}")
 
+    def visible_parts(self) -> list[str]:
+        """Parts the camera sees: every part but the missing pegs."""
+        return [p.name for p in self.pegs if p.state != "missing"] + ["bar"]
+
+    def set_camera_faults(self, faults: Sequence[CameraFault]) -> None:
+        """Replace the camera faults (see :func:`parse_camera_faults`); [] clears them."""
+        self.camera_faults = list(faults)
+
     def scan(self) -> dict[str, np.ndarray]:
-        """One camera scan: noisy T_camera_part of every part."""
-        return {n: self.camera.measure(self.true_pose(n)) for n in self.part_names()}
+        """One camera scan: noisy T_camera_part of every visible part, camera faults applied."""
+        out = {n: self.camera.measure(self.true_pose(n)) for n in self.visible_parts()}
+        for f in self.camera_faults:
+            if f.part in out and f.active:
+                out[f.part] = f.apply(out[f.part])
+        return out
 
     # ------------------------------------------------------------------ grasp
     def _try_attach(self, T_base_tip: np.ndarray) -> Optional[Peg]:
@@ -250,7 +336,7 @@ class SceneSim:
         z_g = T_base_tip[:3, 2]
         best, best_lat = None, math.inf
         for peg in self.pegs:
-            if peg.state == "jammed":
+            if peg.state in ("jammed", "missing"):
                 continue
             d = peg.T_base[:3, 3] - T_base_tip[:3, 3]
             axial = float(np.dot(d, z_g))
@@ -450,7 +536,8 @@ class SceneSim:
         return {"attached": self.attached.name if self.attached else None,
                 "gripper_closed": self.gripper_is_closed, "contact": self.contact.value,
                 "active_hole": self._hole.name if self._hole else None,
-                "peg_set": self.layout.peg_set, "pegs": pegs}
+                "peg_set": self.layout.peg_set, "pegs": pegs,
+                "camera_faults": [{"fault": f.spec(), "applied": f.applied} for f in self.camera_faults]}
 
 
 def _num(v: float) -> Optional[float]:

@@ -3,17 +3,22 @@
 :ROS Parameters:
     ``~controller`` (str, ``etasl_controller_cmd``), ``~n_pegs`` (int, 5),
     ``~scan_service`` (str, ``/scene_simulator/scan``), ``~n_scans`` (int, 8),
+    ``~scan_timeout`` (float, s wall, 3): camera connections, scan service and poses,
     ``~camera_prefix`` (str, ``/camera/parts``), ``~averaged_prefix`` (str, ``/camera/averaged``),
     ``~bias_service`` (str, ''), ``~stop_service`` (str, ''),
     ``~stage_timeout`` (float, s ROS time, 20), ``~gripper_timeout`` (float, s, 5),
     ``~max_retries`` (int, 1), ``~start_delay`` (float, s ROS time, 0.5): wait before starting,
-    ``~wait_timeout`` (float, s wall, 60): how long to wait for the controller's activate_cmd,
+    ``~wait_timeout`` (float, s wall, 60): how long to wait for the controller's activate_cmd and
+    for a gripper status without communication fault (``Robotiq2FGripperRobotInput``),
     ``~exit_on_done`` (bool, false): shut the node down after the result.
 
 :Topics:
     out: ``~state`` (std_msgs/String, latched): active state, on every transition;
     ``~progress`` (String JSON, one per placed peg); ``~result`` (String JSON, latched):
-    ``{outcome, reason, pegs: [{peg, retries, time_s, state}], makespan_s}``.
+    ``{outcome, reason, pegs: [{peg, retries, time_s, state}], makespan_s, input_faults}``;
+    ``input_faults``: one ``{state, part, scans, nonfinite, outliers, used}`` per scan request
+    that rejected camera poses (NaN, or outliers > 5 mm / 0.05 rad from the median;
+    fewer than a majority usable for the peg being picked or the bar aborts the run).
 
 :Services:
     ``~stop`` (std_srvs/Trigger): abort the running sequence (robot held, reason "stop requested").
@@ -40,6 +45,7 @@ def main() -> None:
         n_pegs=int(rospy.get_param("~n_pegs", 5)),
         scan_service=rospy.get_param("~scan_service", "/scene_simulator/scan"),
         n_scans=int(rospy.get_param("~n_scans", 8)),
+        scan_timeout_s=float(rospy.get_param("~scan_timeout", 3.0)),
         camera_prefix=rospy.get_param("~camera_prefix", "/camera/parts"),
         averaged_prefix=rospy.get_param("~averaged_prefix", "/camera/averaged"),
         bias_service=rospy.get_param("~bias_service", ""),
@@ -74,10 +80,31 @@ def main() -> None:
         rospy.wait_for_service(f"/{cfg.controller}/activate_cmd", timeout=float(rospy.get_param("~wait_timeout", 60.0)))
     except rospy.ROSException:
         result_pub.publish(String(json.dumps({"outcome": "aborted", "reason": "controller not available",
-                                              "pegs": progress.as_list(), "makespan_s": 0.0})))
+                                              "pegs": progress.as_list(), "makespan_s": 0.0,
+                                              "input_faults": []})))
         rospy.logerr("peg_sequence: controller %s not available", cfg.controller)
         rospy.spin()
         return
+    # the gripper driver too: at start-up it may still be connecting (gFLT 0x09, no communication)
+    from ..msg import Robotiq2FGripper_robot_input
+    ready = threading.Event()
+
+    def on_gripper(m) -> None:
+        if m.gFLT != 0x09:
+            ready.set()
+    sub = rospy.Subscriber("Robotiq2FGripperRobotInput", Robotiq2FGripper_robot_input, on_gripper, queue_size=1)
+    import time as _wall
+    w_end = _wall.monotonic() + float(rospy.get_param("~wait_timeout", 60.0))
+    while not ready.wait(0.05) and not rospy.is_shutdown() and _wall.monotonic() < w_end:
+        pass
+    if not ready.is_set():
+        result_pub.publish(String(json.dumps({"outcome": "aborted", "reason": "gripper driver not communicating",
+                                              "pegs": progress.as_list(), "makespan_s": 0.0,
+                                              "input_faults": []})))
+        rospy.logerr("peg_sequence: no status from the gripper driver without a communication fault")
+        rospy.spin()
+        return
+    sub.unregister()
     delay = float(rospy.get_param("~start_delay", 0.5))
     t_wait = rospy.get_time() + delay
     while not rospy.is_shutdown() and rospy.get_time() < t_wait:
@@ -91,7 +118,8 @@ def main() -> None:
         except Exception as e:  # the machine must never take the node down
             outcome, sm.userdata.reason = "aborted", f"{type(e).__name__}: {e}"
         reason = sm.userdata.reason if outcome != "succeeded" else ""
-        result.update(outcome=outcome, reason=reason, pegs=progress.as_list(), makespan_s=rospy.get_time() - t0)
+        result.update(outcome=outcome, reason=reason, pegs=progress.as_list(), makespan_s=rospy.get_time() - t0,
+                      input_faults=progress.faults())
         state_pub.publish(String(outcome.upper()))
         result_pub.publish(String(json.dumps(result)))
         (rospy.loginfo if outcome == "succeeded" else rospy.logerr)("peg_sequence: %s %s", outcome, reason)

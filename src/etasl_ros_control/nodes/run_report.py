@@ -15,13 +15,27 @@ times, saturation events, RSI counters) and writes the report (see
     ``~control_report`` (str, ``/etasl_control_node/report``), ``~joint_limits_file`` (str,
     package ``config/joint_limits.yaml``), ``~limit_tolerance`` (float, 0.02: relative slack
     of the velocity/acceleration check), ``~period`` (float, s, 0.004: control period the
-    sample spacing is snapped to), ``~exit_on_done`` (bool, false).
+    sample spacing is snapped to), ``~exit_on_done`` (bool, false),
+    ``~injected_topic`` (str, ``/fault_injector/injected``: the fault injector's latched JSON list),
+    ``~pose_status`` (str, ``/pose_republisher/status``), ``~final_window`` (float, s, 0.2: ROS time
+    before the last joint sample over which ``final_joint_speed_max`` is taken), ``~settle_timeout``
+    (float, s wall, 3.0: after an abort, wait this long at most for the robot to stand still,
+    ``|qdot| <= ~stopped_speed`` (float, rad/s, 1e-3), before writing).
+
+Fault keys added to the report (besides the :mod:`etasl_ros_control.report` keys):
+``final_joint_speed_max`` [rad/s] (max ``|qdot|`` over the last ``final_window`` of ``/joint_states``),
+``robot_stopped`` (bool, ``final_joint_speed_max <= stopped_speed``), ``faults_injected`` (what the
+fault injector did), ``input_faults`` (the sequence's rejected scan poses), ``camera_faults`` (the
+scene simulator's applied camera faults), ``missing_pegs``, ``pose_republisher`` (its status and
+per-part rejection counts), ``rsi_counters`` (the RSI driver's counters, {} without RSI),
+``rsi_late_events`` (``[t_s, kind, latency_ms]`` of the last late/missed RSI replies, t from the first motion).
 """
 from __future__ import annotations
 
 import json
 import os
 import threading
+import time
 
 import numpy as np
 
@@ -90,8 +104,13 @@ def main() -> None:
     tol = float(rospy.get_param("~limit_tolerance", 0.02))
     lim_file = rospy.get_param("~joint_limits_file", "") or os.path.join(PKG_DIR, "config", "joint_limits.yaml")
     lim = JointLimitsArrays.from_limits(load_joint_limits(JOINTS, lim_file))
+    final_window = float(rospy.get_param("~final_window", 0.2))
+    stopped_speed = float(rospy.get_param("~stopped_speed", 1e-3))
+    settle_timeout = float(rospy.get_param("~settle_timeout", 3.0))
     lock = threading.Lock()
     js_t, js_q, js_v = [], [], []
+    injected: list = []
+    pose_status: dict = {}
     ee_t, ee_p = [], []
     w_t, w = [], []
     groups: list[tuple[float, str]] = []
@@ -163,6 +182,36 @@ def main() -> None:
         except (ValueError, KeyError, TypeError):
             pass
 
+    def on_injected(m):
+        try:
+            v = json.loads(m.data)
+        except ValueError:
+            v = [m.data]
+        with lock:
+            injected[:] = v if isinstance(v, list) else [v]
+
+    def on_pose_status(m):
+        try:
+            pose_status.update(json.loads(m.data))
+        except ValueError:
+            pass
+
+    def final_speed() -> float:
+        """max |qdot| [rad/s] over the last final_window [s] of joint samples (nan: none)."""
+        with lock:
+            if not js_t:
+                return float("nan")
+            t_last, k = js_t[-1], len(js_t) - 1
+            while k > 0 and js_t[k - 1] >= t_last - final_window:
+                k -= 1
+            v = np.abs(np.array(js_v[k:], float))
+            if np.all(np.isnan(v)) and len(js_t) - k >= 2:
+                q = np.array(js_q[max(k - 1, 0):], float)
+                tt = np.array(js_t[max(k - 1, 0):], float)
+                dt = np.maximum(np.diff(tt), 1e-6)
+                v = np.abs(np.diff(q, axis=0) / dt[:, None])
+        return float(np.nanmax(v)) if v.size and not np.all(np.isnan(v)) else float("nan")
+
     done = threading.Event()
     result: dict = {}
 
@@ -181,7 +230,11 @@ def main() -> None:
             rospy.Subscriber(rospy.get_param("~scene_state", "/scene_simulator/state"), String, on_scene, queue_size=5),
             rospy.Subscriber(f"{seq}/state", String, on_state, queue_size=50),
             rospy.Subscriber(f"{seq}/progress", String, on_progress, queue_size=10),
-            rospy.Subscriber(f"{seq}/result", String, on_result, queue_size=1)]
+            rospy.Subscriber(f"{seq}/result", String, on_result, queue_size=1),
+            rospy.Subscriber(rospy.get_param("~injected_topic", "/fault_injector/injected"), String, on_injected,
+                             queue_size=5),
+            rospy.Subscriber(rospy.get_param("~pose_status", "/pose_republisher/status"), String, on_pose_status,
+                             queue_size=5)]
     written = {"path": ""}
 
     write_lock = threading.Lock()
@@ -238,6 +291,10 @@ def main() -> None:
                          "retries": p.get("retries", 0), "scene_state": sp.get("state")})
         t0 = g[0][0] if g else (t[0] if len(t) else 0.0)
         hw = ctl.get("hw_counters", {}) or {}
+        v_final = final_speed()
+        with lock:
+            inj = list(injected)
+        spegs_all = scene.get("pegs") or {}
         sat = int(ctl.get("saturation_events", 0) or 0) + int(hw.get("saturation_events", 0) or 0)
         late = int(hw.get("late_replies", 0) or 0) + int(hw.get("missed_replies", 0) or 0)
         rep = build_report(
@@ -252,7 +309,15 @@ def main() -> None:
             switch_latency_ms=_latency_summary(lat, slat),
             outcome=result.get("outcome", outcome_default), reason=result.get("reason", ""),
             harness="ROS launch", peg_set=scene.get("peg_set"), control_loop=ctl,
-            lb_segments=len(segs), gripper_times_s=grip, events=[[a - (g[0][0] if g else 0.0), b] for a, b in ev])
+            lb_segments=len(segs), gripper_times_s=grip, events=[[a - (g[0][0] if g else 0.0), b] for a, b in ev],
+            final_joint_speed_max=v_final, robot_stopped=bool(v_final <= stopped_speed),
+            faults_injected=inj, input_faults=list(result.get("input_faults", []) or []),
+            camera_faults=list(scene.get("camera_faults", []) or []),
+            missing_pegs=sorted(int(k[4:]) for k, p in spegs_all.items() if (p or {}).get("state") == "missing"),
+            pose_republisher=dict(pose_status), rsi_counters=dict(hw),
+            # wall time of each late/missed RSI reply relative to the first motion (ROS time is
+            # wall time when paced; free-running runs have no RSI)
+            rsi_late_events=[[float(e[0]) - t0, e[1], float(e[2]) * 1e3] for e in ctl.get("hw_late_log", [])])
         samples = Samples(t=t - t0 if len(t) else t, q=q if len(q) else None, qdot=v if len(v) else None,
                           joint_names=JOINTS, vmax=lim.max_velocity, amax=lim.max_acceleration,
                           tip=ep if len(ep) else None, wrench_t=wt - t0 if len(wt) else None,
@@ -270,6 +335,11 @@ def main() -> None:
         pass
     if done.is_set():
         rospy.sleep(0.3)
+        if result.get("outcome") != "succeeded":
+            # an aborted run brakes: wait (wall time) until the robot stands still, then write
+            w_end = time.monotonic() + settle_timeout
+            while not rospy.is_shutdown() and time.monotonic() < w_end and not final_speed() <= stopped_speed:
+                time.sleep(0.05)
         write()
         if rospy.get_param("~exit_on_done", False):
             rospy.signal_shutdown("report written")

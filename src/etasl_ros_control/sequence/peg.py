@@ -13,6 +13,11 @@ action sits between two motions (``+pickup_lineup_1``, ``-hold +lift_i``,
 ``-hold +retract_i``) and otherwise waits for the monitor's e_event payload.
 Any abort goes through STOP (every motion group off, ``hold`` on, the
 control node's ``stop`` service if configured), which publishes the reason.
+
+Scans: SCAN_i / RESCAN_i need only ``peg_i`` and the bar (a peg missing from
+the rack stops the run at its own scan, not before); the other parts are
+published when seen. Rejected camera poses (non-finite, outliers) are counted
+in :attr:`PegProgress.input_faults`.
 """
 from __future__ import annotations
 
@@ -38,6 +43,7 @@ class PegSequenceConfig:
         n_pegs: pegs to insert.
         scan_service: camera scan (std_srvs/Trigger), e.g. ``/scene_simulator/scan``.
         n_scans: scans averaged per request.
+        scan_timeout_s: wall time [s] the camera may take (connections, service, poses).
         camera_prefix, averaged_prefix: PoseStamped topics read / averaged ones written.
         bias_service: NetF/T bias (std_srvs/Trigger); '' = none.
         stop_service: control node brake (std_srvs/Trigger) on abort; '' = none.
@@ -51,6 +57,7 @@ class PegSequenceConfig:
     n_pegs: int = 5
     scan_service: str = "/scene_simulator/scan"
     n_scans: int = 8
+    scan_timeout_s: float = 3.0
     camera_prefix: str = "/camera/parts"
     averaged_prefix: str = "/camera/averaged"
     bias_service: str = ""
@@ -70,6 +77,16 @@ class PegProgress:
                      for i in range(1, n + 1)]
         self.publish = publish
         self.lock = threading.Lock()
+        self.input_faults: list[dict[str, Any]] = []
+
+    def add_input_fault(self, fault: dict[str, Any]) -> None:
+        """Record a rejected input (e.g. a scan's non-finite or outlier poses)."""
+        with self.lock:
+            self.input_faults.append(dict(fault))
+
+    def faults(self) -> list[dict[str, Any]]:
+        with self.lock:
+            return [dict(f) for f in self.input_faults]
 
     def start(self, i: int, t: float) -> None:
         with self.lock:
@@ -99,8 +116,10 @@ def build_peg_machine(cfg: PegSequenceConfig, listener: EventListener, stop: Sto
     sm = smach.StateMachine(outcomes=["succeeded", "aborted", "preempted"], output_keys=["reason"])
     sm.userdata.reason = ""
 
-    def scan():
-        return ScanRequest(cfg.scan_service, parts, cfg.n_scans, cfg.camera_prefix, cfg.averaged_prefix, stop=stop)
+    def scan(i: int, label: str):
+        return ScanRequest(cfg.scan_service, parts, cfg.n_scans, cfg.camera_prefix, cfg.averaged_prefix, stop=stop,
+                           required=[f"peg_{i}", "bar"], label=label, on_faults=progress.add_input_fault,
+                           controller_error=lambda: listener.error, timeout_s=cfg.scan_timeout_s)
 
     def grip(pos: int, obj: bool):
         return GripperCommand(pos, expect_object=obj, speed=cfg.gripper_speed, force=cfg.gripper_force,
@@ -117,7 +136,7 @@ def build_peg_machine(cfg: PegSequenceConfig, listener: EventListener, stop: Sto
                 return "succeeded"
             smach.StateMachine.add(f"START_{i}", Callback(mark_start, stop=stop),
                                    transitions={"succeeded": f"SCAN_{i}", **ab})
-            smach.StateMachine.add(f"SCAN_{i}", scan(), transitions={"succeeded": f"OPEN_{i}", **ab})
+            smach.StateMachine.add(f"SCAN_{i}", scan(i, f"SCAN_{i}"), transitions={"succeeded": f"OPEN_{i}", **ab})
             smach.StateMachine.add(f"OPEN_{i}", grip(0, False),
                                    transitions={"succeeded": f"PICKUP_LINEUP_{i}", **ab})
             lineup_done = f"-global.pickup_lineup_{i} +global.pickup_closein_{i}"
@@ -160,7 +179,8 @@ def build_peg_machine(cfg: PegSequenceConfig, listener: EventListener, stop: Sto
                 return "succeeded"
             smach.StateMachine.add(f"RETRY_{i}", Callback(retry, stop=stop),
                                    transitions={"succeeded": f"RESCAN_{i}", **ab})
-            smach.StateMachine.add(f"RESCAN_{i}", scan(), transitions={"succeeded": f"INSERTION_LINEUP_{i}", **ab})
+            smach.StateMachine.add(f"RESCAN_{i}", scan(i, f"RESCAN_{i}"),
+                                   transitions={"succeeded": f"INSERTION_LINEUP_{i}", **ab})
             smach.StateMachine.add(f"RELEASE_{i}", grip(0, False), transitions={"succeeded": f"RETRACT_{i}", **ab})
             if chained_next:
                 after = f"-global.retract_{i} +global.pickup_lineup_{i + 1}"

@@ -303,22 +303,52 @@ class GripperCommand(_Base):
 
 
 class ScanRequest(_Base):
-    """Request camera scans and publish the averaged part poses.
+    """Request camera scans and publish the robust average of each part's poses.
 
     Calls the scene's (or camera pipeline's) scan service ``n_scans`` times,
-    collects the PoseStamped each scan publishes on ``<camera_prefix>/<part>``
-    and publishes their average on ``<out_prefix>/<part>`` (same frame), which
-    the pose republisher reads. Parts missing from a scan abort with the reason.
+    collects the PoseStamped each scan publishes on ``<camera_prefix>/<part>``,
+    drops the non-finite poses and the outliers (:func:`filter_scan_poses`: more than
+    ``pos_tol_m`` / ``ang_tol_rad`` from the median) and publishes the average of the
+    rest on ``<out_prefix>/<part>`` (same frame), which the pose republisher reads.
+
+    The camera is a device, so its timeouts are wall time (monotonic): before scanning,
+    the state waits up to ``timeout_s`` for the camera topics of the required parts to be
+    connected; poses lost anyway (the camera's end of a new connection may lag) are
+    scanned again; a part in ``required`` that is not seen ``n_scans`` times within
+    ``timeout_s`` aborts (``scan: no pose for <part>``), as does one with fewer than a strict majority
+    of usable poses (``scan: <part>: only k of n poses usable ...``). Other parts are
+    published when they have that majority and skipped otherwise. Every rejection is
+    reported to ``on_faults`` (one dict per part and scan request: ``state, part, scans,
+    nonfinite, outliers, used``), so the run report can list it.
+
+    Args:
+        service: scan service (std_srvs/Trigger).
+        parts: every part to collect and publish.
+        required: parts that must be found (default: all of ``parts``).
+        n_scans: scans per request.
+        timeout_s: wall time [s] to wait for the service, the connections and the poses.
+        pos_tol_m: [m] largest distance of a usable pose from the median position.
+        ang_tol_rad: [rad] largest angle of a usable pose from the medoid orientation.
+        label: state name given in the fault records.
+        on_faults: called with each fault record (from the state's thread).
+        controller_error: returns the controller's pending ``error: ...`` ('' if none); a
+            controller fault aborts the scan with that reason (it came first).
     """
 
     def __init__(self, service: str, parts: Iterable[str], n_scans: int = 8,
                  camera_prefix: str = "/camera/parts", out_prefix: str = "/camera/averaged",
-                 timeout_s: float = 5.0, stop: Optional[StopFlag] = None):
+                 timeout_s: float = 5.0, stop: Optional[StopFlag] = None,
+                 required: Optional[Iterable[str]] = None, pos_tol_m: float = 0.005, ang_tol_rad: float = 0.05,
+                 label: str = "", on_faults: Callable[[dict], None] = lambda d: None,
+                 controller_error: Callable[[], str] = lambda: ""):
         super().__init__((), stop)
         import rospy
         from geometry_msgs.msg import PoseStamped
         self.service, self.parts, self.n_scans = service, list(parts), max(1, int(n_scans))
-        self.timeout_s = float(timeout_s)
+        self.required = list(self.parts if required is None else required)
+        self.timeout_s, self.pos_tol_m, self.ang_tol_rad = float(timeout_s), float(pos_tol_m), float(ang_tol_rad)
+        self.label, self.on_faults, self.controller_error = label, on_faults, controller_error
+        self.min_good = self.n_scans // 2 + 1
         self._lock = threading.Condition()
         self._got: dict[str, list] = {p: [] for p in self.parts}
         self._collect = False
@@ -334,53 +364,142 @@ class ScanRequest(_Base):
                 self._got[part].append(msg)
                 self._lock.notify_all()
 
-    def execute(self, ud) -> str:
+    def _request(self, ud, n: int) -> Optional[str]:
+        """``n`` scans; the abort outcome on a failure, else None."""
         import rospy
         from std_srvs.srv import Trigger
-        intr = self._interrupted(ud)
-        if intr:
-            return intr
-        with self._lock:
-            for p in self.parts:
-                self._got[p] = []
-            self._collect = True
         try:
             if self._proxy is None:
                 rospy.wait_for_service(self.service, timeout=self.timeout_s)
                 self._proxy = rospy.ServiceProxy(self.service, Trigger)
-            for _ in range(self.n_scans):
+            for _ in range(n):
                 r = self._proxy()
                 if not r.success:
                     return self._abort(ud, f"scan refused: {r.message}")
         except (rospy.ROSException, rospy.ServiceException) as e:
             self._proxy = None
             return self._abort(ud, f"scan service {self.service} failed: {e}")
-        t_end = _now() + self.timeout_s
-        w_end = _wall.monotonic() + 3 * self.timeout_s + 1.0
+        return None
+
+    def execute(self, ud) -> str:
+        intr = self._interrupted(ud)
+        if intr:
+            return intr
+        w_end = _wall.monotonic() + self.timeout_s
+        subs = [sub for sub, p in zip(self._subs, self.parts) if p in self.required]
+        while not all(sub.get_num_connections() > 0 for sub in subs) and _wall.monotonic() < w_end:
+            intr = self._interrupted(ud)
+            if intr:
+                return intr
+            _wall.sleep(0.01)
         with self._lock:
-            while not all(len(v) >= self.n_scans for v in self._got.values()):
-                intr = self._interrupted(ud)
-                if intr:
-                    self._collect = False
-                    return intr
-                if _now() >= t_end or _wall.monotonic() >= w_end:
-                    self._collect = False
-                    missing = [p for p, v in self._got.items() if len(v) < self.n_scans]
-                    return self._abort(ud, f"scan: no pose for {', '.join(missing)}")
-                self._lock.wait(0.01)
-            self._collect = False
-            got = {p: list(v) for p, v in self._got.items()}
-        for p, msgs in got.items():
-            self._pubs[p].publish(average_pose_msgs(msgs))
+            for p in self.parts:
+                self._got[p] = []
+            self._collect = True
+        try:
+            return self._scan(ud)
+        finally:
+            with self._lock:
+                self._collect = False
+
+    def _scan(self, ud) -> str:
+        # Poses published before the camera's side of a new connection is up are lost: when a
+        # required part is short after a round, the missing scans are requested again (the
+        # newest n_scans per part are used), until timeout_s.
+        w_end = _wall.monotonic() + self.timeout_s
+        n_request, extra = self.n_scans, 0
+        while True:
+            r = self._request(ud, n_request)
+            if r:
+                return r
+            w_round = min(w_end, _wall.monotonic() + 0.5)
+            w_optional = None        # the other parts get a short grace once the required ones are in
+            with self._lock:
+                while True:
+                    intr = self._interrupted(ud)
+                    if intr:
+                        return intr
+                    if self.controller_error():
+                        return self._abort(ud, f"controller {self.controller_error()}")
+                    now = _wall.monotonic()
+                    if all(len(self._got[p]) >= self.n_scans for p in self.required):
+                        if all(len(v) >= self.n_scans for v in self._got.values()):
+                            break
+                        w_optional = w_optional or now + 0.2
+                        if now >= w_optional:
+                            break
+                    elif now >= w_round:
+                        break
+                    self._lock.wait(0.01)
+                short = [p for p in self.required if len(self._got[p]) < self.n_scans]
+                if not short:
+                    got = {p: list(v) for p, v in self._got.items()}
+                    break
+                n_request = self.n_scans - min(len(self._got[p]) for p in short)
+            if _wall.monotonic() >= w_end or extra >= 4 * self.n_scans:
+                return self._abort(ud, f"scan: no pose for {', '.join(short)}")
+            extra += n_request
+        bad = []
+        for p in self.parts:
+            msgs = got[p][-self.n_scans:]
+            if not msgs:
+                continue
+            good, nonfinite, outliers = filter_scan_poses(*pose_arrays(msgs), self.pos_tol_m, self.ang_tol_rad)
+            n_good = int(np.count_nonzero(good))
+            if nonfinite or outliers:
+                self.on_faults({"state": self.label, "part": p, "scans": len(msgs), "nonfinite": nonfinite,
+                                "outliers": outliers, "used": n_good if n_good >= self.min_good else 0})
+            if n_good >= self.min_good:
+                self._pubs[p].publish(average_pose_msgs([m for m, ok in zip(msgs, good) if ok]))
+            elif p in self.required:
+                bad.append(f"{p}: only {n_good} of {len(msgs)} poses usable ({nonfinite} non-finite, "
+                           f"{outliers} outliers > {self.pos_tol_m * 1e3:.0f} mm / {self.ang_tol_rad:.2f} rad "
+                           f"from the median)")
+        if bad:
+            return self._abort(ud, "scan: " + "; ".join(bad))
         return "succeeded"
+
+
+def pose_arrays(msgs: Sequence) -> tuple[np.ndarray, np.ndarray]:
+    """Positions (n x 3) [m] and quaternions (n x 4, x y z w) of PoseStamped messages."""
+    P = np.array([[m.pose.position.x, m.pose.position.y, m.pose.position.z] for m in msgs], float)
+    Q = np.array([[m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w]
+                  for m in msgs], float)
+    return P.reshape(-1, 3), Q.reshape(-1, 4)
+
+
+def filter_scan_poses(P: np.ndarray, Q: np.ndarray, pos_tol_m: float = 0.005,
+                      ang_tol_rad: float = 0.05) -> tuple[np.ndarray, int, int]:
+    """Usable poses of one part's scans: finite and near the median.
+
+    A pose is usable when every entry is finite, its quaternion is not zero, its
+    position is within ``pos_tol_m`` [m] of the per-axis median of the finite
+    positions and its orientation within ``ang_tol_rad`` [rad] of the medoid (the
+    finite orientation with the least summed angle to the others). The median
+    tolerates outliers as long as they are a minority.
+
+    Returns:
+        (mask of usable poses, number of non-finite poses, number of outliers).
+    """
+    P, Q = np.asarray(P, float), np.asarray(Q, float)
+    norms = np.linalg.norm(Q, axis=1) if len(Q) else np.zeros(0)
+    finite = np.all(np.isfinite(P), axis=1) & np.all(np.isfinite(Q), axis=1) & (norms > 1e-9)
+    good = finite.copy()
+    if np.any(finite):
+        Pf, Qf = P[finite], Q[finite] / norms[finite, None]
+        med = np.median(Pf, axis=0)
+        ang = 2.0 * np.arccos(np.clip(np.abs(Qf @ Qf.T), 0.0, 1.0))     # pairwise angles [rad]
+        q_med = Qf[int(np.argmin(ang.sum(axis=1)))]
+        d_ang = 2.0 * np.arccos(np.clip(np.abs(Qf @ q_med), 0.0, 1.0))
+        good[finite] = (np.linalg.norm(Pf - med, axis=1) <= pos_tol_m) & (d_ang <= ang_tol_rad)
+    nonfinite = int(np.count_nonzero(~finite))
+    return good, nonfinite, int(np.count_nonzero(finite & ~good))
 
 
 def average_pose_msgs(msgs: Sequence) -> object:
     """Average PoseStamped messages of one frame: mean position, quaternion by eigenvector."""
     from geometry_msgs.msg import PoseStamped
-    P = np.array([[m.pose.position.x, m.pose.position.y, m.pose.position.z] for m in msgs])
-    Q = np.array([[m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w]
-                  for m in msgs])
+    P, Q = pose_arrays(msgs)
     w, v = np.linalg.eigh(Q.T @ Q)
     q = v[:, int(np.argmax(w))]
     if np.dot(q, Q[0]) < 0:

@@ -127,7 +127,8 @@ class KukaRsiHW(RobotHW):
 
     @property
     def late_log(self) -> list:
-        """The last late or missed replies as ``(time.time() [s], "late"|"missed", latency [s])``."""
+        """The last late or missed replies as ``(time.time() [s], kind, latency [s])``; kind is
+        ``"late"``, ``"late_brake"`` (the I/O child's own braking reply, the command was late) or ``"missed"``."""
         return list(self._link.late_log)
 
     @property

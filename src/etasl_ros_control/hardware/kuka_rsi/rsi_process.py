@@ -291,7 +291,11 @@ def _child(fd: int, cfg: dict) -> None:
                         replied = True
             if not replied and link.pending_ipoc is not None:
                 link.counters["late_commands"] += 1
+                n_late = link.counters["late_replies"]
                 link.brake()
+                if link.counters["late_replies"] != n_late:     # tell the braking path apart
+                    t_wall, _, lat = link.late_log[-1]
+                    link.late_log[-1] = (t_wall, "late_brake", lat)
             cycles += 1
             if cycles % _COUNTERS_EVERY == 0:
                 status()
