@@ -28,7 +28,9 @@ Fault keys added to the report (besides the :mod:`etasl_ros_control.report` keys
 fault injector did), ``input_faults`` (the sequence's rejected scan poses), ``camera_faults`` (the
 scene simulator's applied camera faults), ``missing_pegs``, ``pose_republisher`` (its status and
 per-part rejection counts), ``rsi_counters`` (the RSI driver's counters, {} without RSI),
-``rsi_late_events`` (``[t_s, kind, latency_ms]`` of the last late/missed RSI replies, t from the first motion).
+``rsi_late_events`` (``[t_s, kind, latency_ms(, command_ms, state_ms)]`` of the last late/missed RSI
+replies, t from the first motion; for a late normal reply also when the controller's command and, before
+it, the state for the controller left the I/O child, ms after the datagram).
 """
 from __future__ import annotations
 
@@ -317,7 +319,8 @@ def main() -> None:
             pose_republisher=dict(pose_status), rsi_counters=dict(hw),
             # wall time of each late/missed RSI reply relative to the first motion (ROS time is
             # wall time when paced; free-running runs have no RSI)
-            rsi_late_events=[[float(e[0]) - t0, e[1], float(e[2]) * 1e3] for e in ctl.get("hw_late_log", [])])
+            rsi_late_events=[[float(e[0]) - t0, e[1]] + [float(x) * 1e3 for x in e[2:]]
+                             for e in ctl.get("hw_late_log", [])])
         samples = Samples(t=t - t0 if len(t) else t, q=q if len(q) else None, qdot=v if len(v) else None,
                           joint_names=JOINTS, vmax=lim.max_velocity, amax=lim.max_acceleration,
                           tip=ep if len(ep) else None, wrench_t=wt - t0 if len(wt) else None,

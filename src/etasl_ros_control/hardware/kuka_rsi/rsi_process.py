@@ -63,7 +63,7 @@ class RsiProcessLink:
             same CPU, a stall of that (virtual) CPU freezes robot and host alike.
     """
 
-    def __init__(self, link_kwargs: dict, reply_deadline: float = 0.0025, start_timeout: float = 30.0,
+    def __init__(self, link_kwargs: dict, reply_deadline: float = 0.002, start_timeout: float = 30.0,
                  cpu: int = -1):
         lim = link_kwargs["limits"]
         cfg = dict(link_kwargs, limits=dict(names=list(lim.names), min_position=list(lim.min_position),
@@ -268,6 +268,7 @@ def _child(fd: int, cfg: dict) -> None:
             _STATE.pack_into(out, 0, b"S", link.connection_id, link.cycles_since_last, ipoc, link.rx_time,
                              *vals)
             sock.send(out)
+            t_state = time.monotonic()
             replied = False
             while not replied:
                 remaining = link.rx_time + deadline - time.monotonic()
@@ -285,10 +286,15 @@ def _child(fd: int, cfg: dict) -> None:
                     link.restart()
                     break
                 if buf[0:1] == b"C":
+                    t_cmd = time.monotonic()
                     c = _CMD.unpack_from(buf)
                     if c[1] == ipoc:
+                        n_late = link.counters["late_replies"]
                         link.reply(np.array(c[2:2 + n]))
                         replied = True
+                        if link.counters["late_replies"] != n_late:   # when did the command come?
+                            t_wall, kind, lat = link.late_log[-1]
+                            link.late_log[-1] = (t_wall, kind, lat, t_cmd - link.rx_time, t_state - link.rx_time)
             if not replied and link.pending_ipoc is not None:
                 link.counters["late_commands"] += 1
                 n_late = link.counters["late_replies"]
