@@ -62,6 +62,8 @@ class KukaRsiHW(RobotHW):
         tune_python: call ``control.realtime.tune_interpreter()`` in ``init()``.
         io_cpu: (io_process) CPU the I/O child is pinned to: an index, -1 (none) or
             ``"last"``. On a real host give it an isolated CPU (``isolcpus``).
+        io_spin: (io_process) the child polls for the controller's command instead of
+            sleeping (see ``RsiProcessLink``).
 
     Attributes:
         counters: diagnostics counters (name -> int), updated every cycle.
@@ -77,7 +79,8 @@ class KukaRsiHW(RobotHW):
                  robot_host: str = "", robot_port: int = 0, period: float = 0.004, timeout: float = 1.0,
                  correction_limit_deg: float = 90.0, max_consecutive_faults: int = 25,
                  late_reply: float = 0.0035, auto_reconnect: bool = False, io_process: bool = True,
-                 reply_deadline: float = 0.002, tune_python: bool = True, io_cpu: int | str = -1):
+                 reply_deadline: float = 0.002, tune_python: bool = True, io_cpu: int | str = -1,
+                 io_spin: bool = True):
         # the stock (position-mode) RSI also takes position commands: PositionJointInterface
         ifaces = (JOINT_STATE_INTERFACE, VELOCITY_JOINT_INTERFACE) + \
             ((POSITION_JOINT_INTERFACE,) if check_mode(mode) == "position" else ())
@@ -102,7 +105,7 @@ class KukaRsiHW(RobotHW):
         if io_process:
             from .rsi_process import RsiProcessLink
             from ...control.realtime import parse_cpu
-            self._link = RsiProcessLink(kw, reply_deadline=reply_deadline, cpu=parse_cpu(io_cpu))
+            self._link = RsiProcessLink(kw, reply_deadline=reply_deadline, cpu=parse_cpu(io_cpu), spin=io_spin)
         else:
             self._link = RsiLink(**kw)
         self.counters = self._link.counters

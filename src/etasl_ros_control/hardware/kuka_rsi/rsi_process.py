@@ -61,16 +61,19 @@ class RsiProcessLink:
         start_timeout: how long to wait for the child to bind [s].
         cpu: CPU the child is pinned to (-1: none). With the RSI simulator on the
             same CPU, a stall of that (virtual) CPU freezes robot and host alike.
+        spin: wait for the controller's command by polling instead of sleeping (a
+            sleeping task on an idle virtual CPU wakes late; costs the CPU only the
+            controller's latency, at most ``reply_deadline`` per cycle).
     """
 
     def __init__(self, link_kwargs: dict, reply_deadline: float = 0.002, start_timeout: float = 30.0,
-                 cpu: int = -1):
+                 cpu: int = -1, spin: bool = True):
         lim = link_kwargs["limits"]
         cfg = dict(link_kwargs, limits=dict(names=list(lim.names), min_position=list(lim.min_position),
                                             max_position=list(lim.max_position),
                                             max_velocity=list(lim.max_velocity),
                                             max_acceleration=list(lim.max_acceleration)),
-                   reply_deadline=reply_deadline, cpu=int(cpu))
+                   reply_deadline=reply_deadline, cpu=int(cpu), spin=bool(spin))
         self._sock, child = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
         src = str(Path(__file__).resolve().parents[3])
         env = dict(os.environ, PYTHONPATH=src + os.pathsep + os.environ.get("PYTHONPATH", ""))
@@ -208,6 +211,7 @@ def _child(fd: int, cfg: dict) -> None:
     lim = cfg.pop("limits")
     deadline = float(cfg.pop("reply_deadline"))
     cpu = int(cfg.pop("cpu", -1))
+    spin = bool(cfg.pop("spin", False))
     limits = JointLimitsArrays(lim["names"], *(np.array(lim[k], dtype=float) for k in (
         "min_position", "max_position", "max_velocity", "max_acceleration")))
 
@@ -274,7 +278,10 @@ def _child(fd: int, cfg: dict) -> None:
                 remaining = link.rx_time + deadline - time.monotonic()
                 if remaining <= 0:
                     break
-                if not select.select(rlist, (), (), remaining)[0]:
+                # spin: poll without sleeping until the command or the deadline. A sleeping
+                # child on an idle (halted) vCPU is woken by the hypervisor, late by up to
+                # milliseconds; spinning costs this CPU only the controller's latency.
+                if not spin and not select.select(rlist, (), (), remaining)[0]:
                     break
                 try:
                     k = sock.recv_into(buf)
