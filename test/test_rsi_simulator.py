@@ -201,25 +201,24 @@ def test_own_stall_between_cycles_is_not_blamed_on_the_host(host_sim):
     assert st["late_or_missing"] == 0 and st["replies_ok"] == 60
 
 
-def test_host_frozen_with_the_simulator_gets_its_time_again(host_sim, monkeypatch):
+def _run_with_one_stall(host_sim, monkeypatch, host_delay_s: float) -> dict:
+    """40 cycles; the simulator stalls 30 ms in cycle 20, whose datagram the host answers host_delay_s late."""
     import etasl_ros_control.hardware.rsi_simulator as mod
-    n = [0]
-    host, sim = host_sim("velocity", _delay_host_at(n, 0.035), overrun_tolerance=0.01)
+    host, sim = host_sim("velocity", _delay_host_at([0], host_delay_s), overrun_tolerance=0.01)
     stall = _StallOnce(sim, at=20, stall_s=0.03)
     monkeypatch.setattr(mod, "select", stall)
     sim.run(max_cycles=40)
-    st = sim.stats()
-    assert stall.done and st["overslept"] == 1
+    assert stall.done
+    return sim.stats()
+
+
+def test_host_frozen_with_the_simulator_gets_its_time_again(host_sim, monkeypatch):
+    st = _run_with_one_stall(host_sim, monkeypatch, 0.035)     # answered after the simulator woke
+    assert st["overslept"] == 1
     assert st["late_or_missing"] == 0 and st["late_replies"] == 0
 
 
 def test_a_reply_late_before_the_simulator_woke_stays_late(host_sim, monkeypatch):
-    import etasl_ros_control.hardware.rsi_simulator as mod
-    n = [0]
-    host, sim = host_sim("velocity", _delay_host_at(n, 0.012), overrun_tolerance=0.01)
-    stall = _StallOnce(sim, at=20, stall_s=0.03)
-    monkeypatch.setattr(mod, "select", stall)
-    sim.run(max_cycles=40)
-    st = sim.stats()
-    assert stall.done and st["overslept"] == 1
+    st = _run_with_one_stall(host_sim, monkeypatch, 0.012)     # late, while the simulator slept
+    assert st["overslept"] == 1
     assert st["missing_replies"] == 1 and st["late_replies"] >= 1
