@@ -208,6 +208,8 @@ def _child(fd: int, cfg: dict) -> None:
     sock = socket.socket(fileno=fd)
     sock.setblocking(False)
     rlist = (sock,)
+    poller = select.poll()
+    poller.register(sock, select.POLLIN)
     lim = cfg.pop("limits")
     deadline = float(cfg.pop("reply_deadline"))
     cpu = int(cfg.pop("cpu", -1))
@@ -281,7 +283,10 @@ def _child(fd: int, cfg: dict) -> None:
                 # spin: poll without sleeping until the command or the deadline. A sleeping
                 # child on an idle (halted) vCPU is woken by the hypervisor, late by up to
                 # milliseconds; spinning costs this CPU only the controller's latency.
-                if not spin and not select.select(rlist, (), (), remaining)[0]:
+                if spin:
+                    if not poller.poll(0):      # no exception (garbage) per empty poll
+                        continue
+                elif not select.select(rlist, (), (), remaining)[0]:
                     break
                 try:
                     k = sock.recv_into(buf)
