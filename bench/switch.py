@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import signal
 import subprocess
 import tempfile
 import time
@@ -30,7 +29,7 @@ import xmlrpc.client
 
 import numpy as np
 
-from etasl_ros_control.launching import free_port
+from etasl_ros_control.launching import free_port, stop_process_group
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 JOINTS = [f"joint_a{i}" for i in range(1, 7)]
@@ -110,13 +109,7 @@ class Stack:
 
     def close(self) -> None:
         for p in reversed(self.procs):
-            if p.poll() is None:
-                try:
-                    os.killpg(p.pid, signal.SIGINT)
-                    p.wait(10)
-                except (subprocess.TimeoutExpired, ProcessLookupError):
-                    os.killpg(p.pid, signal.SIGKILL)
-                    p.wait(5)
+            stop_process_group(p, 10.0)
 
 
 def main() -> None:

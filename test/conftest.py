@@ -22,7 +22,7 @@ try:  # the sourced workspace provides the package including generated msg/srv
 except ImportError:  # plain checkout: the pure-Python parts still test
     sys.path.insert(0, str(REPO / "src"))
 
-from etasl_ros_control.launching import free_port  # noqa: E402  (re-exported for the tests)
+from etasl_ros_control.launching import free_port, stop_process_group  # noqa: E402,F401  (re-exported for the tests)
 
 
 def _ros_available() -> bool:
@@ -65,14 +65,7 @@ class RosMaster:
         raise RuntimeError(f"roscore did not come up on {self.uri}")
 
     def stop(self) -> None:
-        import signal
-        if self.proc.poll() is None:
-            try:
-                os.killpg(self.proc.pid, signal.SIGINT)
-                self.proc.wait(10)
-            except (subprocess.TimeoutExpired, ProcessLookupError):
-                os.killpg(self.proc.pid, signal.SIGKILL)
-                self.proc.wait(5)
+        stop_process_group(self.proc, 10.0)
 
 
 @pytest.fixture(scope="module")

@@ -5,12 +5,11 @@ carries the loop's status, activate_cmd works, and a bad ~hardware fails at star
 with a clear error."""
 from __future__ import annotations
 
-import os
-import signal
 import subprocess
 import time
 
 import pytest
+from etasl_ros_control.launching import stop_process_group
 
 
 def _ok(env, *args, timeout=30):
@@ -31,12 +30,7 @@ def demo(roscore):
             time.sleep(0.3)
         yield roscore.env
     finally:
-        os.killpg(proc.pid, signal.SIGINT)
-        try:
-            proc.wait(20)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait(5)
+        stop_process_group(proc, 20.0)
 
 
 def test_demo_launch_tf_diagnostics_and_activate(demo):

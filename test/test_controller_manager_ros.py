@@ -11,6 +11,7 @@ import pytest
 
 import etasl_ros_control
 import pkgutil
+from etasl_ros_control.launching import stop_process_group
 
 # conftest puts src/ first on sys.path; add the catkin devel space's generated msg/srv modules.
 etasl_ros_control.__path__ = pkgutil.extend_path(etasl_ros_control.__path__, "etasl_ros_control")
@@ -92,12 +93,7 @@ def node(roscore):
         proc.kill()
         pytest.fail("control node did not come up: " + (proc.communicate(timeout=5)[0] or "")[-2000:])
     yield proc
-    os.killpg(proc.pid, signal.SIGINT)
-    try:
-        proc.wait(15)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait(5)
+    stop_process_group(proc, 15.0)
 
 
 def _svc(name, cls):

@@ -8,7 +8,6 @@ import json
 import os
 import pkgutil
 import queue
-import signal
 import subprocess
 import threading
 import time
@@ -20,6 +19,7 @@ import pytest
 import etasl_ros_control
 from etasl_ros_control.control.etasl_controller import fill_msg, matrix_to_quat, msg_to_value, quat_to_matrix
 from etasl_ros_control.exceptions import InputError
+from etasl_ros_control.launching import stop_process_group
 
 etasl_ros_control.__path__ = pkgutil.extend_path(etasl_ros_control.__path__, "etasl_ros_control")
 
@@ -100,12 +100,7 @@ def node(roscore, tmp_path_factory):
     yield node
     if node.events is not None:
         node.events.close()
-    os.killpg(proc.pid, signal.SIGINT)
-    try:
-        proc.wait(15)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait(5)
+    stop_process_group(proc, 15.0)
     log.close()
 
 
@@ -146,11 +141,7 @@ class EventTap:
         raise AssertionError(f"no matching event on {self.topic}; saw {seen}")
 
     def close(self):
-        os.killpg(self.proc.pid, signal.SIGINT)
-        try:
-            self.proc.wait(5)
-        except subprocess.TimeoutExpired:
-            os.killpg(self.proc.pid, signal.SIGKILL)
+        stop_process_group(self.proc, 5.0)
 
 
 def run(node, *args, timeout=30):
@@ -168,12 +159,7 @@ class Publishing:
         return self
 
     def __exit__(self, *exc):
-        os.killpg(self.proc.pid, signal.SIGINT)
-        try:
-            self.proc.wait(5)
-        except subprocess.TimeoutExpired:
-            os.killpg(self.proc.pid, signal.SIGKILL)
-            self.proc.wait(5)
+        stop_process_group(self.proc, 5.0)
 
 
 def cm(name, *fields):

@@ -6,13 +6,12 @@ both run as children (the node is scripts/peg_sequence, the fakes test/peg_fake_
 from __future__ import annotations
 
 import json
-import os
-import signal
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from etasl_ros_control.launching import stop_process_group
 
 REPO = Path(__file__).resolve().parents[1]
 PY = sys.executable
@@ -34,13 +33,8 @@ def run_case(env: dict, opts: dict, *params: str, timeout_s: float = 50.0) -> di
         return json.loads(out.strip().splitlines()[-1])
     finally:
         for p in (seq, fake):
-            if p is not None and p.poll() is None:
-                os.killpg(p.pid, signal.SIGINT)
-                try:
-                    p.wait(10)
-                except subprocess.TimeoutExpired:
-                    os.killpg(p.pid, signal.SIGKILL)
-                    p.wait(5)
+            if p is not None:
+                stop_process_group(p, 10.0)
 
 
 def test_two_pegs_succeed_and_the_machine_only_activates_around_gripper_actions(roscore):

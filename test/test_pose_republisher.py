@@ -7,8 +7,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import signal
 import subprocess
 import sys
 import textwrap
@@ -19,6 +17,7 @@ import pytest
 
 from etasl_ros_control.devices.pose_republisher import (PoseFilter, default_parts, matrix_to_quat,
                                                         pose_to_matrix, quat_to_matrix)
+from etasl_ros_control.launching import stop_process_group
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -158,13 +157,7 @@ def republisher(roscore, tmp_path):
                             env=roscore.env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                             start_new_session=True)
     yield proc
-    if proc.poll() is None:
-        os.killpg(proc.pid, signal.SIGINT)
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait(5)
+    stop_process_group(proc, 10.0)
 
 
 def test_node_rejects_nan_jump_stale(roscore, republisher):
@@ -223,12 +216,7 @@ def test_scan_reaches_task_inputs(roscore):
         got = json.loads(line[0][7:])
     finally:
         for p in procs:
-            os.killpg(p.pid, signal.SIGINT)
-            try:
-                p.wait(10)
-            except subprocess.TimeoutExpired:
-                os.killpg(p.pid, signal.SIGKILL)
-                p.wait(5)
+            stop_process_group(p, 10.0)
     L = load_layout()
     assert sorted(got) == ["bar", "peg_1", "peg_2", "peg_3", "peg_4", "peg_5"]
     for i in range(5):

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import signal
 import subprocess
 import sys
 import time
@@ -18,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from etasl_ros_control.launching import stop_process_group
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -38,13 +38,7 @@ while not rospy.is_shutdown():
 
 
 def _stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        try:
-            os.killpg(proc.pid, signal.SIGINT)
-            proc.wait(5)
-        except (subprocess.TimeoutExpired, ProcessLookupError):
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait(5)
+    stop_process_group(proc, 5.0)
 
 
 def _screenshot(env: dict) -> np.ndarray | None:

@@ -9,6 +9,7 @@ import pytest
 from etasl_ros_control.devices.peg_geometry import ContactState, load_layout, make_transform
 from etasl_ros_control.devices.scene_sim import SceneSim, gripper_closed, parse_camera_faults, rotation_from_vector
 from etasl_ros_control.exceptions import InputError
+from etasl_ros_control.launching import stop_process_group
 
 TIP_TO_FT = 0.2393 - 0.0333   # ft_frame is this far behind peg_tip along the tool z [m]
 
@@ -295,8 +296,6 @@ print("RESULT " + json.dumps(out))
 
 def test_scene_simulator_node(roscore, layout):
     import json
-    import os
-    import signal
     import subprocess
     import sys
     from pathlib import Path
@@ -316,12 +315,7 @@ def test_scene_simulator_node(roscore, layout):
         assert line, res.stdout + res.stderr
         out = json.loads(line[0][7:])
     finally:
-        os.killpg(node.pid, signal.SIGINT)
-        try:
-            node.wait(10)
-        except subprocess.TimeoutExpired:
-            os.killpg(node.pid, signal.SIGKILL)
-            node.wait(5)
+        stop_process_group(node, 10.0)
     assert out["attached"] == "peg_1" and out["scan_ok"]
     assert out["scan_frames"] == ["camera_frame"]
     bar_true = (np.linalg.inv(layout.camera.T_base_camera) @ layout.T_base_bar)[:3, 3]

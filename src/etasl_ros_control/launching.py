@@ -1,6 +1,6 @@
 """Run a launch file of this package on its own ROS master and always tear it down.
 
-Used by ``make sim`` (nodes/run_sim.py) and by the tests that start whole launches.
+Used by ``make sim`` (nodes/run_sim.py), the benches and the tests that start nodes or whole launches.
 """
 from __future__ import annotations
 
@@ -43,10 +43,22 @@ def run_launch(launch_file: str, args: Sequence[str], port: int, env: Mapping[st
     except subprocess.TimeoutExpired:
         return None
     finally:
-        if p.poll() is None:
-            os.killpg(p.pid, signal.SIGINT)
-            try:
-                p.wait(20)
-            except subprocess.TimeoutExpired:
-                os.killpg(p.pid, signal.SIGKILL)
-                p.wait(5)
+        stop_process_group(p, 20.0)
+
+
+def stop_process_group(p: subprocess.Popen, grace_s: float = 10.0) -> None:
+    """End a process started with ``start_new_session=True`` and everything it started.
+
+    SIGINT to its process group (ROS nodes shut down cleanly), SIGKILL after
+    ``grace_s`` [s] wall time. Nothing happens when it has exited already.
+    """
+    if p.poll() is not None:
+        return
+    try:
+        os.killpg(p.pid, signal.SIGINT)
+        p.wait(grace_s)
+    except subprocess.TimeoutExpired:
+        os.killpg(p.pid, signal.SIGKILL)
+        p.wait(5)
+    except ProcessLookupError:
+        p.wait(5)
