@@ -3,18 +3,22 @@
 
 Two harnesses:
 
-* ``--harness offline`` (default, ~2 min): the task in the in-process TaskSolver at
-  250 Hz, the hardware-side saturation, the scene model for grasp/contact/forces,
-  the sequence logic with 0.57 s gripper actions (etasl_ros_control.sequence.offline).
-* ``--harness launch`` (~40 s per run, ~25 min for all 33): every run is the whole
-  ``smach_peg.launch sim:=true`` (real KUKA RSI driver against the RSI simulator,
+* ``--harness launch`` (default; ~33 s per run, ~18 min for all 33): every run is the
+  whole ``smach_peg.launch sim:=true`` (real KUKA RSI driver against the RSI simulator,
   device simulators and drivers, scene, SMACH sequence, run report) on its own
   master, exactly what ``make sim`` runs; the figures come from each run's report.json.
   ``--hardware integrator`` swaps the robot for the in-process simulated axes.
+* ``--harness offline`` (~2 min): the task in the in-process TaskSolver at 250 Hz,
+  the hardware-side saturation, the scene model for grasp/contact/forces, the
+  sequence logic with 0.57 s gripper actions (etasl_ros_control.sequence.offline).
+  There is no RSI in it: ``late_rsi_replies`` is null (not measured).
 
-Prints one line per run and, as its last line, a JSON object (also written to
+The launch harness keeps each run's report.json in results/bench-peg-runs/. Prints one
+line per run and, as its last line, a JSON object (also written to
 results/bench-peg.json): harness, runs, success_rate, makespan_max_s, lb_ratio_max,
-lateral_error_max_mm and depth_error_max_mm (noise off), late_rsi_replies,
+lateral_error_max_mm and depth_error_max_mm (noise off), late_rsi_replies (as the
+robot counts them, see run_report.late_rsi_replies), host_late_replies (the host's own
+clock, including stalls of the virtual machine that froze the simulated robot too),
 limit_violations, saturation_events.
 
 Usage: .venv/bin/python bench/peg.py [--harness offline|launch] [--seeds 10] [--sets loose,d9,h6]
@@ -62,6 +66,10 @@ def _launch_runs(sets, seeds, hardware):
                     yield peg_set, seed, noise, None
                     continue
                 rep = json.loads(reports[-1].read_text())
+            # keep each run's report for a look at its late events and counters afterwards
+            keep = Path(ROOT, "results", "bench-peg-runs")
+            keep.mkdir(parents=True, exist_ok=True)
+            (keep / f"{peg_set}-seed{seed}-noise-{'on' if noise else 'off'}.json").write_text(json.dumps(rep))
             pegs = rep.get("pegs", [])
             yield peg_set, seed, noise, {
                 "succeeded": rep.get("outcome") == "succeeded" and len(pegs) == 5
@@ -69,6 +77,8 @@ def _launch_runs(sets, seeds, hardware):
                 "pegs": pegs, "makespan_s": rep.get("makespan_s") or 0.0,
                 "lower_bound_s": rep.get("lower_bound_s") or 0.0, "lb_ratio": rep.get("lb_ratio") or 0.0,
                 "late_rsi_replies": int(rep.get("late_rsi_replies") or 0),
+                "late_rsi_replies_source": rep.get("late_rsi_replies_source"),
+                "host_late_replies": int(rep.get("host_late_replies") or 0),
                 "limit_violations": int(rep.get("limit_violations") or 0),
                 "saturation_events": int(rep.get("saturation_events") or 0),
                 "abort_reason": rep.get("reason", "")}
@@ -76,7 +86,7 @@ def _launch_runs(sets, seeds, hardware):
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--harness", choices=("offline", "launch"), default="offline")
+    ap.add_argument("--harness", choices=("offline", "launch"), default="launch")
     ap.add_argument("--hardware", choices=("kuka_rsi", "integrator"), default="kuka_rsi",
                     help="launch harness: the robot behind the launch")
     ap.add_argument("--seeds", type=int, default=10)
@@ -91,7 +101,8 @@ def main() -> None:
         print(f"harness: launch (smach_peg.launch sim:=true hardware:={a.hardware}, one master per run)", flush=True)
         results = _launch_runs(sets, a.seeds, a.hardware)
         harness = f"launch ({a.hardware})"
-    runs, ok, mk, lbr, lat_off, dep_off, late, viol, sat = 0, 0, 0.0, 0.0, 0.0, 0.0, 0, 0, 0
+    runs, ok, mk, lbr, lat_off, dep_off, late, viol, sat, host_late = 0, 0, 0.0, 0.0, 0.0, 0.0, 0, 0, 0, 0
+    sources = set()
     t0 = time.perf_counter()
     for peg_set, seed, noise, r in results:
         runs += 1
@@ -102,6 +113,8 @@ def main() -> None:
         mk = max(mk, r["makespan_s"])
         lbr = max(lbr, r["lb_ratio"] or 0.0)
         late += r["late_rsi_replies"]
+        host_late += r.get("host_late_replies", 0)
+        sources.add(r.get("late_rsi_replies_source"))
         viol += r["limit_violations"]
         sat += r["saturation_events"]
         lats = [p.get("lateral_error_mm") or 0.0 for p in r["pegs"]] or [0.0]
@@ -113,11 +126,14 @@ def main() -> None:
               f"{'ok ' if r['succeeded'] else 'FAIL'} inserted {sum(bool(p.get('inserted')) for p in r['pegs'])}/5 "
               f"makespan {r['makespan_s']:.2f} s lb {r['lower_bound_s']:.2f} s ratio {r['lb_ratio'] or 0.0:.3f} "
               f"retries {sum(p.get('retries') or 0 for p in r['pegs'])} lateral max {max(lats):.4f} mm "
-              f"depth max {max(deps):.4f} mm late {r['late_rsi_replies']} violations {r['limit_violations']} "
+              f"depth max {max(deps):.4f} mm late {r['late_rsi_replies']} (host {r.get('host_late_replies', '-')}) violations {r['limit_violations']} "
               f"{r['abort_reason']}", flush=True)
     out = {"harness": harness, "runs": runs, "success_rate": ok / runs if runs else 0.0,
            "makespan_max_s": mk, "lb_ratio_max": lbr, "lateral_error_max_mm": lat_off,
-           "depth_error_max_mm": dep_off, "late_rsi_replies": late, "limit_violations": viol,
+           "depth_error_max_mm": dep_off,
+           "late_rsi_replies": late if harness != "offline" else None,
+           "late_rsi_replies_source": ",".join(sorted(str(x) for x in sources)) if harness != "offline" else None,
+           "host_late_replies": host_late if harness != "offline" else None, "limit_violations": viol,
            "saturation_events": sat, "wall_s": time.perf_counter() - t0}
     os.makedirs(os.path.join(ROOT, "results"), exist_ok=True)
     with open(os.path.join(ROOT, "results", "bench-peg.json"), "w") as fh:

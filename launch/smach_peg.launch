@@ -80,6 +80,7 @@
     <param name="burst_period" value="$(arg rsi_burst_period)"/>
     <!-- same CPU as the driver's I/O process: a stall of that CPU freezes robot and host alike -->
     <param name="cpu" value="$(arg rsi_cpu)" type="str"/>
+    <param name="shared_cpu" value="$(eval str(arg('rsi_cpu')) != '-1')"/>
   </node>
   <node name="jsc_spawner" pkg="etasl_ros_control" type="spawner" output="screen" args="joint_state_controller"/>
   <node name="etasl_spawner" pkg="etasl_ros_control" type="spawner" output="screen" args="--timeout 60 etasl_controller_cmd"/>

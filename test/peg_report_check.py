@@ -28,6 +28,8 @@ class PegSimTest(unittest.TestCase):
         rep = json.load(open(sorted(paths)[-1]))
         self.assertEqual([p["inserted"] for p in rep["pegs"]], [True] * 5)
         self.assertEqual(rep["limit_violations"], 0)
+        self.assertEqual(rep["saturation_events"], 0)
+        self.assertLess(rep["makespan_s"], 45.0)
 
 
 if __name__ == "__main__":

@@ -128,5 +128,10 @@ def test_rsi_packet_loss_bursts_are_braked_through_and_the_run_succeeds(tmp_path
     assert rep["outcome"] == "succeeded", rep["reason"]
     assert [p["inserted"] for p in rep["pegs"]] == [True]
     assert rep["rsi_counters"]["missed_cycles"] >= 5, rep["rsi_counters"]
+    # the robot counts a missing reply for each lost datagram; they are the network's, not late replies
+    robot = rep["rsi_robot_counters"]
+    assert rep["late_rsi_replies_source"] == "robot" and rep["late_rsi_replies"] == robot["host_missed"]
+    # (a datagram dropped just before the counters were read may not have its missing reply yet)
+    assert robot["dropped"] >= 5 and robot["missing_replies"] - robot["host_missed"] >= robot["dropped"] - 1, robot
     assert_injected(rep, "rsi_burst")
     assert_stopped_within_limits(rep)

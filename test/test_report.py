@@ -54,3 +54,13 @@ def test_write_report_without_samples(tmp_path):
     path = write_report(_report(), str(tmp_path))
     rep = json.loads(open(path).read())
     assert rep["plots"] == [] and rep["makespan_s"] == 22.0
+
+
+def test_late_rsi_replies_are_the_robots_count_when_a_simulator_runs():
+    from etasl_ros_control.nodes.run_report import late_rsi_replies
+    host = {"late_replies": 2, "missed_replies": 1}
+    # the simulator was frozen with the host for those: the robot got every reply in time
+    assert late_rsi_replies(host, {"host_missed": 0, "missing_replies": 20}) == (0, "robot", 3)
+    assert late_rsi_replies(host, {"host_missed": 4}) == (4, "robot", 3)
+    assert late_rsi_replies(host, {}) == (3, "host", 3)          # a real robot: the host's clock
+    assert late_rsi_replies({}, {}) == (0, "none", 0)           # no RSI (integrator)

@@ -453,3 +453,21 @@ def test_late_replies_are_logged_with_their_wall_time(sim_pair):
     late = [e for e in hw.late_log if e[1] == "late"]
     assert hw.counters["late_replies"] >= 1 and late, why(hw, sim)
     assert all(t0 <= e[0] <= time.time() and e[2] > 0.0035 for e in late)
+
+
+def test_a_frozen_io_child_is_logged_as_frozen_and_the_robot_counts_it_late(sim_pair):
+    import signal
+    hw, sim = sim_pair("velocity", io="process")
+    child = hw._link.proc.pid
+
+    def freeze_once(k, h):
+        if k == 20:    # the child waits for this cycle's command: stop it past the robot's deadline
+            os.kill(child, signal.SIGSTOP)
+            time.sleep(0.008)
+            os.kill(child, signal.SIGCONT)
+        return np.zeros(6)
+    assert run(hw, 120, freeze_once) >= 100
+    frozen = [e for e in hw.late_log if e[1] in ("late", "late_brake") and len(e) == 6]
+    assert frozen and max(e[5] for e in frozen) >= 0.006, hw.late_log
+    st = sim.stats()
+    assert st["host_missed"] >= 1, why(hw, sim)     # the simulator ran on: the child alone was late

@@ -201,24 +201,84 @@ def test_own_stall_between_cycles_is_not_blamed_on_the_host(host_sim):
     assert st["late_or_missing"] == 0 and st["replies_ok"] == 60
 
 
-def _run_with_one_stall(host_sim, monkeypatch, host_delay_s: float) -> dict:
-    """40 cycles; the simulator stalls 30 ms in cycle 20, whose datagram the host answers host_delay_s late."""
+def _run_with_one_stall(host_sim, monkeypatch, host_delay_s: float, stall_s: float = 0.03,
+                        shared_cpu: bool = True) -> dict:
+    """40 cycles; the simulator stalls ``stall_s`` right after sending cycle 20's datagram,
+    which the host answers ``host_delay_s`` after receipt."""
     import etasl_ros_control.hardware.rsi_simulator as mod
-    host, sim = host_sim("velocity", _delay_host_at([0], host_delay_s), overrun_tolerance=0.01)
-    stall = _StallOnce(sim, at=20, stall_s=0.03)
+    # threshold 2 ms here: this test's host sleeps, so the CPU idles, and a virtual machine wakes a
+    # sleeper on an idle CPU up to ~1 ms late (the launch's I/O child spins: 0.2 ms is enough there)
+    host, sim = host_sim("velocity", _delay_host_at([0], host_delay_s), shared_cpu=shared_cpu,
+                         freeze_threshold=0.002)
+    stall = _StallOnce(sim, at=20, stall_s=stall_s)
     monkeypatch.setattr(mod, "select", stall)
     sim.run(max_cycles=40)
     assert stall.done
     return sim.stats()
 
 
-def test_host_frozen_with_the_simulator_gets_its_time_again(host_sim, monkeypatch):
-    st = _run_with_one_stall(host_sim, monkeypatch, 0.035)     # answered after the simulator woke
-    assert st["overslept"] == 1
-    assert st["late_or_missing"] == 0 and st["late_replies"] == 0
+def test_the_robots_time_stands_still_while_the_simulator_is_frozen(host_sim, monkeypatch):
+    # answered 31 ms after the datagram, 30 ms of which the robot was frozen: 1 ms robot time
+    st = _run_with_one_stall(host_sim, monkeypatch, 0.031)
+    assert st["freezes"] == 1 and 29_000 <= st["frozen_us"] <= 40_000
+    assert st["late_or_missing"] == 0 and st["late_replies"] == 0 and st["replies_ok"] == 40
 
 
-def test_a_reply_late_before_the_simulator_woke_stays_late(host_sim, monkeypatch):
-    st = _run_with_one_stall(host_sim, monkeypatch, 0.012)     # late, while the simulator slept
-    assert st["overslept"] == 1
-    assert st["missing_replies"] == 1 and st["late_replies"] >= 1
+def test_a_reply_that_came_while_the_simulator_was_frozen_is_in_time(host_sim, monkeypatch):
+    # after the deadline in wall time, but the robot's time stood still
+    st = _run_with_one_stall(host_sim, monkeypatch, 0.012)
+    assert st["freezes"] == 1
+    assert st["late_or_missing"] == 0 and st["late_replies"] == 0 and st["replies_ok"] == 40
+
+
+def test_a_short_freeze_across_the_deadline_is_not_blamed_on_the_host(host_sim, monkeypatch):
+    # frozen 5.5 ms from just after the send, past the 4 ms deadline: the host's reply
+    # 5 ms after the datagram came while both were frozen (host on the same CPU)
+    st = _run_with_one_stall(host_sim, monkeypatch, 0.005, stall_s=0.0055)
+    assert st["freezes"] == 1
+    assert st["late_or_missing"] == 0 and st["host_missed"] == 0
+
+
+def test_without_a_shared_cpu_the_simulators_freeze_is_not_the_hosts(host_sim, monkeypatch):
+    st = _run_with_one_stall(host_sim, monkeypatch, 0.005, stall_s=0.0055, shared_cpu=False)
+    assert st["freezes"] == 0 and st["host_missed"] == 1
+
+
+def test_a_reply_later_than_the_time_given_back_stays_late(host_sim, monkeypatch):
+    # 36 ms after the datagram, 30 ms frozen: 6 ms robot time, later than the 4 ms period
+    st = _run_with_one_stall(host_sim, monkeypatch, 0.036)
+    # (more freezes follow: the host thread, answering its backlog, holds this process's GIL)
+    assert st["freezes"] >= 1
+    assert st["missing_replies"] >= 1 and st["host_missed"] == st["missing_replies"] and st["late_replies"] >= 1
+
+
+def test_a_late_host_is_late_when_the_simulator_kept_its_time(host_sim):
+    host, sim = host_sim("velocity", _delay_host_at([0], 0.006))
+    sim.run(max_cycles=40)
+    st = sim.stats()
+    assert st["missing_replies"] >= 1 and st["host_missed"] == st["missing_replies"]
+
+
+def test_missing_replies_to_dropped_datagrams_are_not_the_hosts(host_sim):
+    host, sim = host_sim("velocity", lambda s: [0.0] * 6, faults=Faults(burst_length=5, burst_period=20))
+    sim.run(max_cycles=60)
+    st = sim.stats()
+    assert st["dropped"] == 10 and st["missing_replies"] == 10 and st["host_missed"] == 0
+
+
+def test_the_simulators_own_late_send_does_not_shorten_the_hosts_window(host_sim):
+    # cycle 20's datagram leaves 1.5 ms late (the simulator stalled); the host answers it
+    # 3 ms after receipt, within its period from the send but after the nominal deadline
+    host, sim = host_sim("velocity", _delay_host_at([0], 0.003))
+    real_flush, done = sim._flush, []
+
+    def late_flush(now):
+        if sim.cycle == 20 and not done:
+            done.append(1)
+            time.sleep(0.0015)
+            now = time.monotonic()
+        real_flush(now)
+    sim._flush = late_flush
+    sim.run(max_cycles=40)
+    st = sim.stats()
+    assert done and st["late_or_missing"] == 0 and st["host_missed"] == 0 and st["replies_ok"] == 40

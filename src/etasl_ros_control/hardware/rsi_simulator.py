@@ -12,15 +12,24 @@ it like RSI's AXISCORR object:
 The correction is clamped to +-90 deg (AXISCORR) and a correction outside the
 window stops RSI (AXISCORRMON), as does a target outside the joint limits
 (software limit switch). Late or missing replies are counted cumulatively;
-at ``max_late`` (100) RSI stops. A first-order servo lag is optional.
+at ``max_late`` (100) RSI stops. ``host_missed`` counts the cycles whose state
+datagram went out intact (no injected fault) and got no reply in time: the
+late RSI replies the host is to blame for. A first-order servo lag is optional.
 
 A KR C4 keeps its clock; this process may not (a loaded or virtual host can
 stall it for milliseconds). Its own stalls are not blamed on the host: a
 cycle that starts more than ``overrun_tolerance`` late re-anchors the clock at
-now (the robot's time stood still, IPOC advances by one cycle), and when the
-simulator wakes more than that after a reply deadline it gives the host that
-long again from its wake-up (a host frozen with it, e.g. on the same CPU, could
-not have answered). Both are counted (``overruns``, ``overslept``).
+now (the robot's time stood still, IPOC advances by one cycle; ``overruns``),
+and a reply is due one period after the state datagram actually went out.
+With ``shared_cpu`` (the host's I/O pinned to the simulator's CPU, as
+``smach_peg.launch`` does in simulation) a stall of that CPU froze the host as
+well: while it waits for the reply the simulator wakes every ``freeze_slice``
+(0.25 ms), and a wake-up more than ``freeze_threshold`` (0.2 ms) late means it
+was not running, so the deadline moves by that time (``freezes``,
+``frozen_us``). (The host's I/O child spins while it waits for its controller,
+so that CPU is busy and a timely wake-up is prompt; on an idle CPU a virtual
+machine wakes a sleeper late by up to a millisecond, which is why this is not
+done without a shared CPU.)
 
 Fault injection (seeded): ``drop_rate``, ``delay_ms``/``delay_rate``,
 bursts of ``burst_length`` dropped datagrams every ``burst_period`` cycles,
@@ -92,8 +101,14 @@ class RsiSimulator:
         faults: fault injection.
         ipoc0: first IPOC (default: from the seed).
         trace: keep the last ``trace`` (IPOC, reply values) pairs for ``stats()["trace"]``.
-        overrun_tolerance: own lateness [s] after which the simulator re-anchors its
-            clock / extends a reply deadline (see the module docstring).
+        overrun_tolerance: own lateness [s] at a cycle start after which the simulator
+            re-anchors its clock.
+        shared_cpu: the host's RSI I/O runs on this simulator's CPU (pinned together),
+            so the simulator's own freezes froze the host too: give their time back.
+        freeze_slice: with ``shared_cpu``, while waiting for a reply the simulator
+            wakes this often [s].
+        freeze_threshold: a wake-up later than this [s] is a freeze of the simulator
+            (the robot's time stood still; see ``_receive_until``).
     """
 
     def __init__(self, host: tuple[str, int], mode: str = "velocity",
@@ -101,7 +116,8 @@ class RsiSimulator:
                  period: float = 0.004, servo_tau: float = 0.0, correction_limit_deg: float = 90.0,
                  min_deg: Sequence[float] = KR6_MIN_DEG, max_deg: Sequence[float] = KR6_MAX_DEG,
                  max_late: int = 100, faults: Faults | None = None, ipoc0: int | None = None,
-                 trace: int = 0, overrun_tolerance: float = 0.002):
+                 trace: int = 0, overrun_tolerance: float = 0.002, shared_cpu: bool = False,
+                 freeze_slice: float = 0.00025, freeze_threshold: float = 0.0002):
         self.mode = check_mode(mode)
         self.host = (host[0], int(host[1]))
         self.period = float(period)
@@ -112,6 +128,9 @@ class RsiSimulator:
         self.max_deg = np.array(max_deg, dtype=float)
         self.max_late = int(max_late)
         self.overrun_tolerance = float(overrun_tolerance)
+        self.shared_cpu = bool(shared_cpu)
+        self.freeze_slice = float(freeze_slice)
+        self.freeze_threshold = float(freeze_threshold)
         self.faults = faults or Faults()
         self._rng = random.Random(self.faults.seed)
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -143,7 +162,9 @@ class RsiSimulator:
         self.late_or_missing = 0
         self.c = {k: 0 for k in ("sent", "dropped", "garbage", "duplicated", "reordered", "delayed",
                                  "replies_ok", "late_replies", "missing_replies", "bad_replies",
-                                 "duplicate_replies", "foreign_replies", "cycles", "overruns", "overslept")}
+                                 "duplicate_replies", "foreign_replies", "cycles", "overruns", "freezes",
+                                 "frozen_us", "host_missed")}
+        self._state_intact = False
         n = N_AXES
         self._last_cmd_v = None           # host's commanded velocity of the last reply [rad/s]
         self._last_ak = None
@@ -168,6 +189,10 @@ class RsiSimulator:
     def pause(self) -> None:
         """Stop sending (cable pulled / RSI stopped); ``restart`` starts a new session."""
         self.paused = True
+
+    def counters(self) -> dict[str, Any]:
+        """The counters alone (cheap; safe to call from another thread)."""
+        return dict(self.c, late_or_missing=self.late_or_missing, stopped=self.stopped)
 
     def stats(self) -> dict[str, Any]:
         """Counters and what the host commanded / the robot did (SI units)."""
@@ -224,6 +249,7 @@ class RsiSimulator:
         f, rng = self.faults, self._rng
         data = self._datagram()
         k = self.cycle
+        self._state_intact = False
         if f.burst_length > 0 and f.burst_period > 0 and (k % f.burst_period) < f.burst_length \
                 and k >= f.burst_period:
             self.c["dropped"] += 1
@@ -231,16 +257,21 @@ class RsiSimulator:
         if f.drop_rate and rng.random() < f.drop_rate:
             self.c["dropped"] += 1
             return
+        intact = True
         if f.garbage_rate and rng.random() < f.garbage_rate:
             data = self._garbage(data)
             self.c["garbage"] += 1
+            intact = False
         t = t0
         if f.delay_ms and rng.random() < f.delay_rate:
             t += f.delay_ms / 1000.0
             self.c["delayed"] += 1
+            intact = False
         if f.reorder_rate and rng.random() < f.reorder_rate:
             t = t0 + self.period + 0.0002     # after the next cycle's datagram
             self.c["reordered"] += 1
+            intact = False
+        self._state_intact = intact
         self._enqueue(t, data)
         if f.duplicate_rate and rng.random() < f.duplicate_rate:
             self._enqueue(t + 0.0001, data)
@@ -275,36 +306,50 @@ class RsiSimulator:
         return data, addr, arrival
 
     def _receive_until(self, t_end: float, expected: int) -> tuple[float, ...] | None:
-        """Serve the send queue and collect the reply for IPOC ``expected`` that arrives by ``t_end``.
+        """Serve the send queue and collect the reply for IPOC ``expected``; the cycle ends at ``t_end``.
 
         Arrival times are the kernel's, so the simulator's own scheduling delays
         do not turn a reply that came in time into a late one (a KR C4 is not late).
+        The reply is due one period after the state datagram went out (``t_end``,
+        or later when the simulator itself sent it late). With ``shared_cpu``,
+        until it comes the simulator wakes every ``freeze_slice``: a wake-up more than
+        ``freeze_threshold`` late means it was not running (a stalled CPU, which
+        on the same CPU stalls the host alike), and the robot's time stood still
+        that long: the deadline moves by the time since it last ran (``freezes``,
+        ``frozen_us``).
         """
         reply = None
-        deadline = t_end
-        woke = math.inf          # set when the deadline was extended (we overslept)
+        deadline = t_end         # the reply must have arrived by then
+        seen = time.monotonic()  # when this thread was last known to run
+        wake = None              # when it asked to wake up
         while True:
             now = time.monotonic()
             self._flush(now)
-            if now >= t_end:
-                got = self._recv()          # what arrived while we were not looking
-                if got is None:
-                    if reply is None and woke == math.inf and now - t_end > self.overrun_tolerance:
-                        # woke up this late: we were not running, nor maybe the host; it gets
-                        # its time again from now (a reply between deadline and now stays late)
-                        woke = now
-                        self.c["overslept"] += 1
-                        t_end = now + self.overrun_tolerance
-                        continue
-                    return reply
-            else:
-                nxt = t_end if not self._queue else min(t_end, self._queue[0][0])
+            if reply is None:
+                if self.shared_cpu and wake is not None and now - wake > self.freeze_threshold:
+                    deadline += now - seen      # frozen: give the time back
+                    self.c["freezes"] += 1
+                    self.c["frozen_us"] += int((now - seen) * 1e6)
+                sent = self._sent_at
+                if self._state_intact and sent is not None and sent + self.period > deadline:
+                    deadline = sent + self.period   # our own late send must not shorten the host's window
+            seen = now
+            wake = None
+            until = t_end if reply is not None else max(t_end, deadline)
+            if now < until:
+                wake = until if reply is not None or not self.shared_cpu else min(until, now + self.freeze_slice)
+                if self._queue:
+                    wake = min(wake, self._queue[0][0])
                 # select() waits with microsecond resolution (socket timeouts round up to ms)
-                if not select.select(self._rlist, (), (), max(nxt - now, 0.0))[0]:
+                if not select.select(self._rlist, (), (), max(wake - now, 0.0))[0]:
                     continue
-                got = self._recv()
-                if got is None:
-                    continue
+                if self.shared_cpu and reply is None and time.monotonic() - wake > self.freeze_threshold:
+                    continue                # frozen inside select(): credit it at the top first
+            got = self._recv()              # after the deadline: what arrived while we were not looking
+            if got is None:
+                if now >= until:
+                    return reply
+                continue
             data, addr, arrival = got
             if addr != self.host:
                 self.c["foreign_replies"] += 1
@@ -314,8 +359,7 @@ class RsiSimulator:
             except RsiProtocolError:
                 self.c["bad_replies"] += 1
                 continue
-            in_time = arrival <= deadline or woke <= arrival <= t_end
-            if ipoc == expected and in_time and not self.stopped and not self.paused:
+            if ipoc == expected and arrival <= deadline and not self.stopped and not self.paused:
                 if reply is None:
                     reply = vals
                     if self._sent_at is not None and self._n_rtt < len(self._rtt):
@@ -334,6 +378,8 @@ class RsiSimulator:
             self.trace.append((self.ipoc, None if reply is None else list(reply)))
         if reply is None:
             self.c["missing_replies"] += 1
+            if self._state_intact:      # not an injected network fault: the host's
+                self.c["host_missed"] += 1
             self.late_or_missing += 1
             if self.late_or_missing >= self.max_late:
                 self._stop(f"RSI stopped: {self.late_or_missing} late or missing replies")
@@ -394,8 +440,8 @@ class RsiSimulator:
             duration: wall time to run [s]; None runs until stopped.
             control: optional channel (``poll()``, ``recv()``, ``send()``, e.g.
                 ``StdioControl``) polled once a cycle for the commands
-                ``["stats"]``, ``["pause"]``, ``["restart", start_deg|None]``,
-                ``["stop"]``; each is answered with the stats.
+                ``["stats"]``, ``["counters"]``, ``["pause"]``, ``["restart", start_deg|None]``,
+                ``["stop"]``; each is answered with the stats (``counters``: the counters).
             max_cycles: stop after this many cycles.
         """
         t = time.monotonic()
@@ -420,6 +466,9 @@ class RsiSimulator:
                 if msg[0] == "stop":
                     control.send(self.stats())
                     break
+                if msg[0] == "counters":       # cheap, unlike the stats' percentiles
+                    control.send(self.counters())
+                    continue
                 if msg[0] == "pause":
                     self.pause()
                 elif msg[0] == "restart":
@@ -526,6 +575,10 @@ class SimulatorProcess:
 
     def stats(self) -> dict[str, Any]:
         return self._call("stats")
+
+    def counters(self) -> dict[str, Any]:
+        """The counters only (cheap for the simulated robot's loop)."""
+        return self._call("counters")
 
     def pause(self) -> dict[str, Any]:
         return self._call("pause")

@@ -1,7 +1,14 @@
 """``kuka_rsi_simulator``: the robot side of KUKA RSI as a node or a plain process.
 
 Plays a KR C4 at 4 ms against the host's RSI socket (see
-``hardware/rsi_simulator.py``). Publishes nothing.
+``hardware/rsi_simulator.py``). Publishes nothing. As a ROS node the robot runs in
+a child process of its own (``--no-ros --control-stdio``), so no rospy thread shares
+its interpreter lock.
+
+:ROS Services:
+    ~stats (std_srvs/Trigger): the robot's counters as JSON in ``message``
+        (``replies_ok``, ``late_replies``, ``missing_replies``, ``host_missed``,
+        ``overruns``, ``freezes``, ``frozen_us``, ``dropped``, ... and ``late_or_missing``).
 
 :ROS Parameters (private):
     ~host (str, "127.0.0.1"): host RSI address.
@@ -12,19 +19,22 @@ Plays a KR C4 at 4 ms against the host's RSI socket (see
     ~servo_tau (float, 0.0): servo lag [s].
     ~max_late (int, 100): late/missing replies that stop RSI.
     ~realtime (bool, true): SCHED_FIFO 60 for the robot thread. ~cpu (int or "last", -1): pin it.
+    ~shared_cpu (bool, false): the host's RSI I/O runs on that same CPU, so the
+        simulator's own freezes froze the host too and their time is given back
+        (``hardware/rsi_simulator.py``); ``smach_peg.launch`` sets it with ``rsi_cpu``.
     ~drop_rate, ~delay_ms, ~delay_rate, ~burst_length, ~burst_period,
     ~duplicate_rate, ~reorder_rate, ~garbage_rate (fault injection), ~seed (int, 0).
 
 Without ROS: ``kuka_rsi_simulator --no-ros --host 127.0.0.1 --port 49152 ...``
 (same names as options); ``--duration`` stops after that many seconds and
 prints the final stats as one JSON line; ``--control-stdio`` takes JSON
-commands (``["stats"]``, ``["pause"]``, ``["restart", start_deg|null]``,
+commands (``["stats"]``, ``["counters"]``, ``["pause"]``, ``["restart", start_deg|null]``,
 ``["stop"]``) on stdin and answers each with a JSON line of stats;
 ``--realtime`` (ROS: ``~realtime``, default true) asks for SCHED_FIFO priority (benches: the simulated
 controller should not be the one that is late). ``--cpu`` (ROS: ``~cpu``, default -1) pins the robot
 thread to a CPU (an index or ``last``); ``smach_peg.launch`` puts it on the same CPU as the driver's I/O
 process, so a stall of that (virtual) CPU freezes robot and host together and the simulator, which
-re-anchors its clock after its own stalls, does not count the host late for them.
+keeps its time still while it is itself frozen, does not count the host late for them.
 """
 from __future__ import annotations
 
@@ -33,7 +43,7 @@ import json
 import sys
 from typing import Sequence
 
-from ..hardware.rsi_simulator import STOCK_START_DEG, Faults, RsiSimulator, StdioControl
+from ..hardware.rsi_simulator import STOCK_START_DEG, Faults, RsiSimulator, SimulatorProcess, StdioControl
 
 _FAULTS = {"drop_rate": float, "delay_ms": float, "delay_rate": float, "burst_length": int,
            "burst_period": int, "duplicate_rate": float, "reorder_rate": float, "garbage_rate": float,
@@ -56,6 +66,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--trace", type=int, default=0, help="keep the last N replies in the stats")
     p.add_argument("--control-stdio", action="store_true")
     p.add_argument("--cpu", default="-1", help="pin the robot thread to this CPU (index, -1 or 'last')")
+    p.add_argument("--shared-cpu", action="store_true",
+                   help="the host's RSI I/O is pinned to the same CPU: give the host the time of our own freezes")
     p.add_argument("--realtime", action="store_true",
                    help="run with SCHED_FIFO priority when allowed (it plays a real-time controller)")
     for k, t in _FAULTS.items():
@@ -91,9 +103,11 @@ def _realtime(realtime: bool, cpu="-1") -> None:
 
 
 def _run(cfg: dict, control=None, duration: float | None = None) -> dict:
+    """Run a simulator from ``cfg`` until ``duration`` or a stop on ``control``."""
     sim = RsiSimulator((cfg["host"], cfg["port"]), mode=cfg["mode"], start_deg=_start(cfg["start_deg"]),
                        bind=(cfg["bind_host"], cfg["bind_port"]), servo_tau=cfg["servo_tau"],
-                       max_late=cfg["max_late"], trace=cfg.get("trace", 0), faults=Faults(**{k: cfg[k] for k in _FAULTS}))
+                       max_late=cfg["max_late"], trace=cfg.get("trace", 0), shared_cpu=bool(cfg.get("shared_cpu")),
+                       faults=Faults(**{k: cfg[k] for k in _FAULTS}))
     try:
         if control is not None:
             control.send({"address": list(sim.address)})
@@ -107,9 +121,12 @@ def main(argv: Sequence[str] | None = None) -> None:
     if "--no-ros" in argv:
         a = _parser().parse_args(argv)
         cfg = {k: getattr(a, k) for k in ("host", "port", "bind_host", "bind_port", "mode", "start_deg",
-                                           "servo_tau", "max_late", "trace", *_FAULTS)}
+                                           "servo_tau", "max_late", "trace", "shared_cpu", *_FAULTS)}
         _realtime(a.realtime, a.cpu)
         if a.control_stdio:
+            import signal
+            # Ctrl-C reaches the whole process group: the parent ends us ("stop" or EOF)
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
             _run(cfg, StdioControl(), a.duration)
         else:
             print(json.dumps(_run(cfg, None, a.duration)), flush=True)
@@ -117,48 +134,36 @@ def main(argv: Sequence[str] | None = None) -> None:
     import threading
 
     import rospy
+    from std_srvs.srv import Trigger, TriggerResponse
     rospy.init_node("kuka_rsi_simulator")
     d = _parser().parse_args([])
     cfg = {k: rospy.get_param("~" + k, getattr(d, k)) for k in
-           ("host", "port", "bind_host", "bind_port", "mode", "start_deg", "servo_tau", "max_late", *_FAULTS)}
-    realtime = bool(rospy.get_param("~realtime", True))
-    cpu = str(rospy.get_param("~cpu", -1))
-    stop = _Stop()
+           ("host", "port", "bind_host", "bind_port", "mode", "start_deg", "servo_tau", "max_late", "shared_cpu",
+            *_FAULTS)}
+    # The simulated KR C4 keeps its 4 ms in a process of its own: rospy's threads here
+    # would share its GIL, and one holding it while preempted stalls the robot.
+    extra = ["--bind-host", str(cfg["bind_host"]), "--cpu", str(rospy.get_param("~cpu", -1))]
+    if cfg["shared_cpu"]:
+        extra.append("--shared-cpu")
+    sim = SimulatorProcess((cfg["host"], int(cfg["port"])), mode=cfg["mode"],
+                           faults={k: cfg[k] for k in _FAULTS}, start_deg=_start(cfg["start_deg"]),
+                           bind_port=int(cfg["bind_port"]), servo_tau=float(cfg["servo_tau"]),
+                           max_late=int(cfg["max_late"]), realtime=bool(rospy.get_param("~realtime", True)),
+                           extra_args=extra)
+    lock = threading.Lock()
 
-    def robot() -> None:
-        # the simulated KR C4 keeps its 4 ms like the real one: this thread gets SCHED_FIFO
-        # (the call applies to the calling thread) and rospy's threads may not hold the GIL long
-        if realtime:
-            sys.setswitchinterval(1e-4)
-        _realtime(realtime, cpu)
-        stop.result.update(_run(cfg, stop))
-    th = threading.Thread(target=robot, daemon=True)
-    th.start()
+    def counters(_req) -> TriggerResponse:
+        try:
+            with lock:
+                return TriggerResponse(success=True, message=json.dumps(sim.counters()))
+        except (RuntimeError, OSError, ValueError) as e:
+            return TriggerResponse(success=False, message=f"simulator not answering: {e}")
+    rospy.Service("~stats", Trigger, counters)
     rospy.loginfo("kuka_rsi_simulator: %s mode, sending to %s:%s", cfg["mode"], cfg["host"], cfg["port"])
-    rospy.on_shutdown(stop.set)
     rospy.spin()
-    th.join(2.0)
-    rospy.loginfo("kuka_rsi_simulator: %s", json.dumps(stop.result))
-
-
-class _Stop:
-    """A control channel that only ever says "stop" (ROS shutdown)."""
-
-    def __init__(self):
-        self._flag = False
-        self.result: dict = {}
-
-    def set(self) -> None:
-        self._flag = True
-
-    def poll(self) -> bool:
-        return self._flag
-
-    def recv(self) -> list:
-        return ["stop"]
-
-    def send(self, obj) -> None:
-        pass
+    with lock:
+        result = sim.close()
+    rospy.loginfo("kuka_rsi_simulator: %s", json.dumps(result))
 
 
 if __name__ == "__main__":

@@ -17,7 +17,8 @@ times, saturation events, RSI counters) and writes the report (see
     of the velocity/acceleration check), ``~period`` (float, s, 0.004: control period the
     sample spacing is snapped to), ``~exit_on_done`` (bool, false),
     ``~injected_topic`` (str, ``/fault_injector/injected``: the fault injector's latched JSON list),
-    ``~pose_status`` (str, ``/pose_republisher/status``), ``~final_window`` (float, s, 0.2: ROS time
+    ``~pose_status`` (str, ``/pose_republisher/status``), ``~rsi_simulator_stats`` (str,
+    ``/kuka_rsi_simulator/stats``: the robot's counters, when an RSI simulator runs), ``~final_window`` (float, s, 0.2: ROS time
     before the last joint sample over which ``final_joint_speed_max`` is taken), ``~settle_timeout``
     (float, s wall, 3.0: after an abort, wait this long at most for the robot to stand still,
     ``|qdot| <= ~stopped_speed`` (float, rad/s, 1e-3), before writing).
@@ -28,9 +29,12 @@ Fault keys added to the report (besides the :mod:`etasl_ros_control.report` keys
 fault injector did), ``input_faults`` (the sequence's rejected scan poses), ``camera_faults`` (the
 scene simulator's applied camera faults), ``missing_pegs``, ``pose_republisher`` (its status and
 per-part rejection counts), ``rsi_counters`` (the RSI driver's counters, {} without RSI),
-``rsi_late_events`` (``[t_s, kind, latency_ms(, command_ms, state_ms)]`` of the last late/missed RSI
-replies, t from the first motion; for a late normal reply also when the controller's command and, before
-it, the state for the controller left the I/O child, ms after the datagram).
+``rsi_robot_counters`` (the RSI simulator's counters, {} without it), ``late_rsi_replies_source``
+and ``host_late_replies`` (see :func:`late_rsi_replies`), ``rsi_late_events``
+(``[t_s, kind, latency_ms(, command_ms, state_ms, frozen_ms)]`` of the host's last late/missed RSI
+replies, t from the first motion; from the I/O child also when the controller's command reached it
+(null: never, it braked), when the state for the controller left it, ms after the datagram, and the
+longest time the child itself did not run while it waited).
 """
 from __future__ import annotations
 
@@ -63,6 +67,24 @@ def motion_segments(groups: list[tuple[float, str]], t: np.ndarray, q: np.ndarra
             continue
         segs.append((q[min(i0, len(t) - 1)], q[min(max(i1 - 1, i0), len(t) - 1)]))
     return segs
+
+
+def late_rsi_replies(host: dict, robot: dict) -> tuple[int, str, int]:
+    """``(late_rsi_replies, source, host_late_replies)`` from the driver's and the robot's counters.
+
+    A late RSI reply is one the robot did not get within its cycle, as a KR C4
+    counts it. With the RSI simulator that is the robot's ``host_missed``: late
+    or missing replies to state datagrams it sent intact (lost or corrupted ones
+    are the network's); it keeps the robot's time still while the simulator
+    itself is frozen (a stalled virtual CPU stops robot and host alike). Without
+    it, the host's own count (replies later than ``late_reply`` after the
+    datagram, plus datagrams never answered) is all there is. ``host_late_replies``
+    is always that host count.
+    """
+    host_late = int(host.get("late_replies", 0) or 0) + int(host.get("missed_replies", 0) or 0)
+    if robot:
+        return int(robot.get("host_missed", 0) or 0), "robot", host_late
+    return host_late, ("host" if host else "none"), host_late
 
 
 def count_limit_violations(t: np.ndarray, qd: np.ndarray, vmax: np.ndarray, amax: np.ndarray,
@@ -254,6 +276,15 @@ def main() -> None:
             ctl = json.loads(r.message) if r.success else {}
         except (rospy.ROSException, rospy.ServiceException, ValueError):
             pass
+        robot = {}
+        if ctl.get("hw_counters"):
+            try:
+                srv = rospy.get_param("~rsi_simulator_stats", "/kuka_rsi_simulator/stats")
+                rospy.wait_for_service(srv, timeout=0.5)
+                r = rospy.ServiceProxy(srv, Trigger)()
+                robot = json.loads(r.message) if r.success else {}
+            except (rospy.ROSException, rospy.ServiceException, ValueError):
+                pass                    # a real robot: the host's count it is
         with lock:
             t = np.array(js_t)
             q = np.array(js_q) if js_q else np.zeros((0, 6))
@@ -298,7 +329,7 @@ def main() -> None:
             inj = list(injected)
         spegs_all = scene.get("pegs") or {}
         sat = int(ctl.get("saturation_events", 0) or 0) + int(hw.get("saturation_events", 0) or 0)
-        late = int(hw.get("late_replies", 0) or 0) + int(hw.get("missed_replies", 0) or 0)
+        late, late_source, host_late = late_rsi_replies(hw, robot)
         rep = build_report(
             pegs, makespan_s=result.get("makespan_s", float(t[-1] - t[0]) if len(t) > 1 else 0.0),
             lower_bound_s=lb, limit_violations=count_limit_violations(t, v, lim.max_velocity, lim.max_acceleration, tol,
@@ -316,10 +347,11 @@ def main() -> None:
             faults_injected=inj, input_faults=list(result.get("input_faults", []) or []),
             camera_faults=list(scene.get("camera_faults", []) or []),
             missing_pegs=sorted(int(k[4:]) for k, p in spegs_all.items() if (p or {}).get("state") == "missing"),
-            pose_republisher=dict(pose_status), rsi_counters=dict(hw),
+            pose_republisher=dict(pose_status), rsi_counters=dict(hw), rsi_robot_counters=robot,
+            late_rsi_replies_source=late_source, host_late_replies=host_late,
             # wall time of each late/missed RSI reply relative to the first motion (ROS time is
             # wall time when paced; free-running runs have no RSI)
-            rsi_late_events=[[float(e[0]) - t0, e[1]] + [float(x) * 1e3 for x in e[2:]]
+            rsi_late_events=[[float(e[0]) - t0, e[1]] + [None if x is None else float(x) * 1e3 for x in e[2:]]
                              for e in ctl.get("hw_late_log", [])])
         samples = Samples(t=t - t0 if len(t) else t, q=q if len(q) else None, qdot=v if len(v) else None,
                           joint_names=JOINTS, vmax=lim.max_velocity, amax=lim.max_acceleration,

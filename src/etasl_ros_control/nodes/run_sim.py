@@ -66,6 +66,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  inserted {ok}/{len(pegs)}; makespan {f(mk, '.1f')} s (lower bound {f(lb, '.1f')} s, "
           f"ratio {f(ratio, '.2f')}); "
           f"limit violations {rep.get('limit_violations')}, saturation events {rep.get('saturation_events')}, "
-          f"late RSI replies {rep.get('late_rsi_replies')}")
+          f"late RSI replies {rep.get('late_rsi_replies')} (counted by the {rep.get('late_rsi_replies_source')}; "
+          f"host clock {rep.get('host_late_replies')})")
     print(f"  report: {REPORT}")
     return 0 if pegs and ok == len(pegs) else 1

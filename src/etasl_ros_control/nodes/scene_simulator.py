@@ -187,6 +187,8 @@ def main() -> None:
         try:
             step()
         except Exception as exc:  # nothing raises out of the loop
+            if rospy.is_shutdown():
+                return            # publishers close at shutdown: not a scene fault
             with lock:
                 s["error"] = s["error"] or f"scene update failed: {exc}"
             rospy.logerr_throttle(5.0, f"scene_simulator: {exc}")

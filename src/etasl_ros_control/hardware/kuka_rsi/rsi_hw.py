@@ -130,8 +130,10 @@ class KukaRsiHW(RobotHW):
 
     @property
     def late_log(self) -> list:
-        """The last late or missed replies as ``(time.time() [s], kind, latency [s])``; kind is
-        ``"late"``, ``"late_brake"`` (the I/O child's own braking reply, the command was late) or ``"missed"``."""
+        """The last late or missed replies as ``(time.time() [s], kind, latency [s], ...)``; kind is
+        ``"late"``, ``"late_brake"`` (the I/O child's own braking reply, the command was late) or
+        ``"missed"``. The I/O child adds, for late and late_brake, when the command reached it
+        (None: it braked), when the state left it, and the longest it did not run while waiting [s]."""
         return list(self._link.late_log)
 
     @property

@@ -275,9 +275,15 @@ def _child(fd: int, cfg: dict) -> None:
                              *vals)
             sock.send(out)
             t_state = time.monotonic()
+            t_seen = t_state
+            gap = 0.0            # longest time the spinning child did not run while waiting [s]
             replied = False
             while not replied:
-                remaining = link.rx_time + deadline - time.monotonic()
+                now = time.monotonic()
+                if now - t_seen > gap:
+                    gap = now - t_seen
+                t_seen = now
+                remaining = link.rx_time + deadline - now
                 if remaining <= 0:
                     break
                 # spin: poll without sleeping until the command or the deadline. A sleeping
@@ -299,6 +305,7 @@ def _child(fd: int, cfg: dict) -> None:
                     break
                 if buf[0:1] == b"C":
                     t_cmd = time.monotonic()
+                    gap = max(gap, t_cmd - t_seen)     # a stall inside the last poll
                     c = _CMD.unpack_from(buf)
                     if c[1] == ipoc:
                         n_late = link.counters["late_replies"]
@@ -306,14 +313,16 @@ def _child(fd: int, cfg: dict) -> None:
                         replied = True
                         if link.counters["late_replies"] != n_late:   # when did the command come?
                             t_wall, kind, lat = link.late_log[-1]
-                            link.late_log[-1] = (t_wall, kind, lat, t_cmd - link.rx_time, t_state - link.rx_time)
+                            link.late_log[-1] = (t_wall, kind, lat, t_cmd - link.rx_time, t_state - link.rx_time,
+                                                 gap if spin else None)
             if not replied and link.pending_ipoc is not None:
                 link.counters["late_commands"] += 1
                 n_late = link.counters["late_replies"]
                 link.brake()
                 if link.counters["late_replies"] != n_late:     # tell the braking path apart
                     t_wall, _, lat = link.late_log[-1]
-                    link.late_log[-1] = (t_wall, "late_brake", lat)
+                    link.late_log[-1] = (t_wall, "late_brake", lat, None, t_state - link.rx_time,
+                                         gap if spin else None)
             cycles += 1
             if cycles % _COUNTERS_EVERY == 0:
                 status()
