@@ -146,3 +146,21 @@ def test_position_guard_stops_at_limit():
         hw.write(0, 0.004)
         assert hw.position[0] <= 0.1 + 1e-12
     assert hw.position[0] == pytest.approx(0.1, abs=1e-3) and enf.guard_events > 0
+
+
+def test_braking_step_keeps_the_direction_and_the_acceleration_limits():
+    from etasl_ros_control.control.joint_limits import braking_step
+    amax, dt = np.array([10.0, 1.0, 5.0, np.inf]), 0.004
+    v = np.array([1.0, -0.5, 0.0, 2.0])
+    out = np.zeros(4)
+    steps = 0
+    while np.any(v != 0.0):
+        nxt = braking_step(v, amax, dt, out).copy()
+        assert np.all(np.abs(nxt - v) <= amax * dt + 1e-12)       # within the limits
+        if np.any(nxt):     # same direction: the ratios of the joint speeds are kept
+            np.testing.assert_allclose(nxt / np.linalg.norm(nxt), v / np.linalg.norm(v), atol=1e-12)
+        v = nxt
+        steps += 1
+        assert steps < 1000
+    # the joint that needs longest to stop (0.5 rad/s at 1 rad/s^2: 0.5 s) sets the pace
+    assert steps == round(0.5 / (1.0 * dt))

@@ -319,7 +319,8 @@ def test_duplicates_reordering_and_garbage(scripted, mode):
     assert not hw.wait_for_cycle(0.05)
     ipoc_r, vals = robot.reply()
     assert ipoc_r == robot.ipoc
-    v_brake = np.sign(v) * np.maximum(np.abs(v) - AMAX * DT, 0.0)
+    # braking along the path: every joint scaled by the factor the fastest-stopping one allows
+    v_brake = v * max(0.0, 1.0 - np.min(AMAX * DT / np.abs(v)))
     expected = pos + v_brake * DT
     if mode == "position":
         np.testing.assert_allclose(np.radians(vals), expected - np.radians(START), atol=1e-7)

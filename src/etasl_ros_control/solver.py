@@ -20,7 +20,7 @@ from typing import Any, Sequence
 import daqp
 import numpy as np
 
-from .control.joint_limits import JointLimitsArrays
+from .control.joint_limits import JointLimitsArrays, braking_step
 from .exceptions import InputError, TaskDefinitionError
 from .qp.backends import make_backend
 from .qp.problem import (QP_INF, Evaluator, PostEvaluator, SolverConfig, build_function, build_post_function,
@@ -398,9 +398,8 @@ class TaskSolver:
         return f"QP failed (backend {self.backend.name}, status {self.backend.status}){what}"
 
     def brake_step(self, q: np.ndarray | None = None) -> None:
-        """Next braking step from the previous command within the acceleration limits."""
-        step = self._amax_qp * self.dt
-        np.clip(0.0, self.qdot - step, self.qdot + step, out=self.qdot)
+        """Next braking step from the previous command within the acceleration limits, along the path."""
+        braking_step(self.qdot, self._amax_qp, self.dt, out=self.qdot)
 
     def _monitors(self) -> None:
         """Edge detection ran inside the compiled function; here: keep state, fire events."""

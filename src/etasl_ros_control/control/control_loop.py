@@ -23,7 +23,7 @@ import numpy as np
 
 from .controller_manager import ControllerManager
 from .hardware_interface import POSITION_JOINT_INTERFACE, VELOCITY_JOINT_INTERFACE, RobotHW
-from .joint_limits import JointLimitsArrays, VelocityJointSaturation
+from .joint_limits import JointLimitsArrays, VelocityJointSaturation, braking_step
 
 log = logging.getLogger(__name__)
 
@@ -103,8 +103,13 @@ class LimitEnforcer:
             self.sat.prev[:] = sent
         prev = self.sat.prev
         brake = self._all if self.hold else self._free
-        if brake.any():
-            # braking step: |v| reduced by amax*dt towards 0
+        if self.hold:
+            # holding: all joints brake together, along the path
+            braking_step(prev, self._amax_fin, dt, out=self._brake)
+            cmd[:] = self._brake
+            self.brake_cycles += 1
+        elif brake.any():
+            # joints nobody commands: |v| reduced by amax*dt towards 0, each on its own
             np.multiply(self._amax_fin, dt, out=self._a)
             np.abs(prev, out=self._b)
             np.subtract(self._b, self._a, out=self._b)
@@ -245,7 +250,12 @@ class ControlLoop:
             if self.publish_clock is not None:
                 self.publish_clock(t)
         else:
-            t = self.time = self.now()
+            # the cycle's time is when its measurement came (datagram receipt), not when this
+            # thread got to it: stamps of cycles a late loop skipped keep their gaps
+            t = self.now() - max(0.0, c0 - start)
+            if t < self.time:
+                t = self.time
+            self.time = t
         try:
             hw.read(t, dt)
             self.cm.update(t, dt)

@@ -198,6 +198,25 @@ def load_joint_limits(joint_names: Sequence[str], yaml_path: str | None = None,
     return limits_from_dict(data, joint_names, fallback, source=yaml_path or "joint_limits")
 
 
+def braking_step(prev: np.ndarray, amax: np.ndarray, dt: float, out: np.ndarray) -> np.ndarray:
+    """The next braking velocity [rad/s] from ``prev`` [rad/s], along the path, into ``out``.
+
+    All joints are scaled by one factor ``s`` in [0, 1), the smallest decrease that
+    is as large as the acceleration limits ``amax`` [rad/s^2] allow over ``dt`` [s]
+    for the joint that needs longest to stop: ``s = max(0, 1 - min_i(amax_i dt / |prev_i|))``.
+    The joint velocities keep their ratios, so the tool keeps its path while it
+    slows down (braking each joint by ``amax dt`` on its own would bend it), and
+    all joints stop in the same cycle. Joints with an infinite limit do not bound ``s``.
+    """
+    cut = 1.0                     # fraction of the velocity removed this cycle
+    for v, a in zip(prev, amax):
+        v = abs(float(v))
+        if v > 0.0 and a * dt < cut * v:
+            cut = a * dt / v
+    np.multiply(prev, 1.0 - cut, out=out)
+    return out
+
+
 class VelocityJointSaturation:
     """ros_control's VelocityJointSaturationHandle, vectorised over joints.
 

@@ -24,7 +24,7 @@ import time
 
 import numpy as np
 
-from ...control.joint_limits import JointLimitsArrays, VelocityJointSaturation
+from ...control.joint_limits import JointLimitsArrays, VelocityJointSaturation, braking_step
 from ...exceptions import HardwareInterfaceError, RsiProtocolError
 from .guard import PositionGuard
 from .rsi_xml import N_AXES, RAD2DEG, REPLY_DECIMALS, RsiState, check_mode, format_reply, parse_ipoc
@@ -372,7 +372,9 @@ class RsiLink:
         return True
 
     def _brake_reply(self, ipoc: int) -> None:
-        self._v[:] = 0.0     # the saturation turns "0" into the next step toward 0 within amax
+        # the next step toward 0 within amax, all joints scaled alike: the tool keeps its path
+        sat = self.saturation
+        braking_step(sat.prev, sat.amax, self.period, out=self._v)
         self._send(self._v, ipoc, braking=True)
 
     def _send(self, v: np.ndarray, ipoc: int, braking: bool = False) -> None:

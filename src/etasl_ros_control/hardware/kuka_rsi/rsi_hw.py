@@ -79,7 +79,7 @@ class KukaRsiHW(RobotHW):
                  robot_host: str = "", robot_port: int = 0, period: float = 0.004, timeout: float = 1.0,
                  correction_limit_deg: float = 90.0, max_consecutive_faults: int = 25,
                  late_reply: float = 0.0035, auto_reconnect: bool = False, io_process: bool = True,
-                 reply_deadline: float = 0.002, tune_python: bool = True, io_cpu: int | str = -1,
+                 reply_deadline: float = 0.003, tune_python: bool = True, io_cpu: int | str = -1,
                  io_spin: bool = True):
         # the stock (position-mode) RSI also takes position commands: PositionJointInterface
         ifaces = (JOINT_STATE_INTERFACE, VELOCITY_JOINT_INTERFACE) + \

@@ -66,7 +66,7 @@ class RsiProcessLink:
             controller's latency, at most ``reply_deadline`` per cycle).
     """
 
-    def __init__(self, link_kwargs: dict, reply_deadline: float = 0.002, start_timeout: float = 30.0,
+    def __init__(self, link_kwargs: dict, reply_deadline: float = 0.003, start_timeout: float = 30.0,
                  cpu: int = -1, spin: bool = True):
         lim = link_kwargs["limits"]
         cfg = dict(link_kwargs, limits=dict(names=list(lim.names), min_position=list(lim.min_position),
