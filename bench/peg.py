@@ -19,7 +19,8 @@ results/bench-peg.json): harness, runs, success_rate, makespan_max_s, lb_ratio_m
 lateral_error_max_mm and depth_error_max_mm (noise off), late_rsi_replies (as the
 robot counts them, see run_report.late_rsi_replies), host_late_replies (the host's own
 clock, including stalls of the virtual machine that froze the simulated robot too),
-limit_violations, saturation_events.
+limit_violations, saturation_events, and (launch) steal_pct_max/mean: the share of CPU time
+the hypervisor took from this VM during each run (/proc/stat), to read the timing figures by.
 
 Usage: .venv/bin/python bench/peg.py [--harness offline|launch] [--seeds 10] [--sets loose,d9,h6]
 """
@@ -32,6 +33,16 @@ import time
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
 sys.path.insert(0, os.path.join(ROOT, "src"))
 
+
+
+def _cpu_jiffies() -> tuple[int, int]:
+    """(steal, total) jiffies of all CPUs from /proc/stat (0, 0 where there is none)."""
+    try:
+        with open("/proc/stat") as fh:
+            f = [int(x) for x in fh.readline().split()[1:]]
+    except (OSError, ValueError):
+        return 0, 0
+    return (f[7] if len(f) > 7 else 0), sum(f[:8])
 
 
 def _offline_runs(sets, seeds):
@@ -60,7 +71,11 @@ def _launch_runs(sets, seeds, hardware):
                         f"noise:={str(noise).lower()}", "exit_on_done:=true", "rt_priority:=30",
                         f"report_dir:={tmp}/results", f"gripper_port:={free_port()}",
                         f"netft_port:={free_port(socket.SOCK_DGRAM)}", f"rsi_port:={free_port(socket.SOCK_DGRAM)}"]
+                st0, tot0 = _cpu_jiffies()
                 run_launch("smach_peg.launch", args, port, isolated_ros_env(port, f"{tmp}/ros"), timeout_s=240)
+                st1, tot1 = _cpu_jiffies()
+                # time the hypervisor did not run this VM's CPUs while it wanted them, % of all CPU time
+                steal = 100.0 * (st1 - st0) / (tot1 - tot0) if tot1 > tot0 else 0.0
                 reports = sorted(Path(tmp, "results").glob("*/report.json"))
                 if not reports:
                     yield peg_set, seed, noise, None
@@ -81,7 +96,7 @@ def _launch_runs(sets, seeds, hardware):
                 "host_late_replies": int(rep.get("host_late_replies") or 0),
                 "limit_violations": int(rep.get("limit_violations") or 0),
                 "saturation_events": int(rep.get("saturation_events") or 0),
-                "abort_reason": rep.get("reason", "")}
+                "abort_reason": rep.get("reason", ""), "steal_pct": steal}
 
 
 def main() -> None:
@@ -103,6 +118,7 @@ def main() -> None:
         harness = f"launch ({a.hardware})"
     runs, ok, mk, lbr, lat_off, dep_off, late, viol, sat, host_late = 0, 0, 0.0, 0.0, 0.0, 0.0, 0, 0, 0, 0
     sources = set()
+    steals = []
     t0 = time.perf_counter()
     for peg_set, seed, noise, r in results:
         runs += 1
@@ -115,6 +131,8 @@ def main() -> None:
         late += r["late_rsi_replies"]
         host_late += r.get("host_late_replies", 0)
         sources.add(r.get("late_rsi_replies_source"))
+        if "steal_pct" in r:
+            steals.append(r["steal_pct"])
         viol += r["limit_violations"]
         sat += r["saturation_events"]
         lats = [p.get("lateral_error_mm") or 0.0 for p in r["pegs"]] or [0.0]
@@ -127,14 +145,17 @@ def main() -> None:
               f"makespan {r['makespan_s']:.2f} s lb {r['lower_bound_s']:.2f} s ratio {r['lb_ratio'] or 0.0:.3f} "
               f"retries {sum(p.get('retries') or 0 for p in r['pegs'])} lateral max {max(lats):.4f} mm "
               f"depth max {max(deps):.4f} mm late {r['late_rsi_replies']} (host {r.get('host_late_replies', '-')}) violations {r['limit_violations']} "
-              f"{r['abort_reason']}", flush=True)
+              f"{'steal %.0f %% ' % r['steal_pct'] if 'steal_pct' in r else ''}{r['abort_reason']}", flush=True)
     out = {"harness": harness, "runs": runs, "success_rate": ok / runs if runs else 0.0,
            "makespan_max_s": mk, "lb_ratio_max": lbr, "lateral_error_max_mm": lat_off,
            "depth_error_max_mm": dep_off,
            "late_rsi_replies": late if harness != "offline" else None,
            "late_rsi_replies_source": ",".join(sorted(str(x) for x in sources)) if harness != "offline" else None,
            "host_late_replies": host_late if harness != "offline" else None, "limit_violations": viol,
-           "saturation_events": sat, "wall_s": time.perf_counter() - t0}
+           "saturation_events": sat, "wall_s": time.perf_counter() - t0,
+           # VM steal per run [%]: timing figures (makespan, late replies) degrade with it
+           "steal_pct_max": max(steals) if steals else None,
+           "steal_pct_mean": sum(steals) / len(steals) if steals else None}
     os.makedirs(os.path.join(ROOT, "results"), exist_ok=True)
     with open(os.path.join(ROOT, "results", "bench-peg.json"), "w") as fh:
         json.dump(out, fh, indent=1)
