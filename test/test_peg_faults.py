@@ -52,72 +52,67 @@ def assert_injected(rep: dict, fault: str) -> None:
     assert not rep["faults_injected"][0]["action"].startswith("error"), rep["faults_injected"]
 
 
+def assert_handled(rep: dict, fault: str, outcome: str) -> None:
+    """The run ended with ``outcome``, the report names ``fault``, the robot stands still within limits."""
+    assert rep["outcome"] == outcome, rep["reason"]
+    assert_injected(rep, fault)
+    assert_stopped_within_limits(rep)
+
+
 @pytest.mark.timeout(150)
 def test_gripper_server_down_while_closing_in_aborts(tmp_path):
     rep = run_peg(tmp_path, "n_pegs:=1", "fault:=gripper_down", "fault_at:=CLOSEIN_1")
-    assert rep["outcome"] == "aborted"
+    assert_handled(rep, "gripper_down", "aborted")
     assert "gripper fault 0x09 (no communication)" in rep["reason"], rep["reason"]
     assert rep["inserted"] == 0
-    assert_injected(rep, "gripper_down")
     assert rep["faults_injected"][0]["state"] == "CLOSEIN_1"
-    assert_stopped_within_limits(rep)
 
 
 @pytest.mark.timeout(150)
 def test_netft_silent_before_insertion_aborts_on_stale_input(tmp_path):
     # the input max age is 5 s ROS time (free-running): a second peg keeps the run going past it
     rep = run_peg(tmp_path, "n_pegs:=2", "fault:=netft_silent", "fault_at:=INSERTION_LINEUP_1")
-    assert rep["outcome"] == "aborted"
+    assert_handled(rep, "netft_silent", "aborted")
     assert rep["reason"].startswith("controller error: input 'netft_data' stale"), rep["reason"]
-    assert_injected(rep, "netft_silent")
-    assert_stopped_within_limits(rep)
 
 
 @pytest.mark.timeout(150)
 def test_stop_request_mid_insertion_aborts_and_holds(tmp_path):
     rep = run_peg(tmp_path, "n_pegs:=1", "fault:=stop", "fault_at:=INSERT_1")
-    assert rep["outcome"] == "aborted"
+    assert_handled(rep, "stop", "aborted")
     assert rep["reason"] == "stop requested"
-    assert_injected(rep, "stop")
     assert rep["faults_injected"][0]["state"] == "INSERT_1"
-    assert_stopped_within_limits(rep)
 
 
 @pytest.mark.timeout(150)
 def test_camera_jumping_10cm_in_a_minority_of_scans_is_rejected_and_the_peg_inserted(tmp_path):
     rep = run_peg(tmp_path, "n_pegs:=1", "n_scans:=8", "fault:=camera_jump", "fault_part:=peg_1", "fault_scans:=3")
-    assert rep["outcome"] == "succeeded", rep["reason"]
+    assert_handled(rep, "camera_jump", "succeeded")
     assert [p["inserted"] for p in rep["pegs"]] == [True]
     assert rep["camera_faults"] == [{"fault": "jump:peg_1:3", "applied": 3}]
     # 3 (fewer if a pose of the first scans was lost in the connection race and scanned again)
     [f] = rep["input_faults"]
     assert (f["state"], f["part"], f["scans"], f["nonfinite"]) == ("SCAN_1", "peg_1", 8, 0)
     assert 1 <= f["outliers"] <= 3 and f["used"] == 8 - f["outliers"]
-    assert_injected(rep, "camera_jump")
-    assert_stopped_within_limits(rep)
 
 
 @pytest.mark.timeout(150)
 def test_camera_nan_on_every_scan_of_the_next_peg_aborts_cleanly(tmp_path):
     rep = run_peg(tmp_path, "n_pegs:=1", "n_scans:=8", "fault:=camera_nan", "fault_part:=peg_1")
-    assert rep["outcome"] == "aborted"
+    assert_handled(rep, "camera_nan", "aborted")
     assert rep["reason"].startswith("scan: peg_1: only 0 of 8 poses usable (8 non-finite"), rep["reason"]
     assert rep["input_faults"] == [{"state": "SCAN_1", "part": "peg_1", "scans": 8, "nonfinite": 8,
                                     "outliers": 0, "used": 0}]
     assert rep["inserted"] == 0
-    assert_injected(rep, "camera_nan")
-    assert_stopped_within_limits(rep)
 
 
 @pytest.mark.timeout(150)
 def test_peg_missing_from_the_rack_aborts_after_the_first_peg(tmp_path):
     rep = run_peg(tmp_path, "n_pegs:=2", "fault:=missing_peg", "missing_pegs:=[2]")
-    assert rep["outcome"] == "aborted"
+    assert_handled(rep, "missing_peg", "aborted")
     assert rep["reason"] == "scan: no pose for peg_2"
     assert [p["inserted"] for p in rep["pegs"]] == [True, False]
     assert rep["missing_pegs"] == [2]
-    assert_injected(rep, "missing_peg")
-    assert_stopped_within_limits(rep)
 
 
 @pytest.mark.timeout(150)
@@ -125,7 +120,7 @@ def test_rsi_packet_loss_bursts_are_braked_through_and_the_run_succeeds(tmp_path
     # 5 datagrams lost every 2 s (500 cycles) between the RSI simulator and the real kuka_rsi driver
     rep = run_peg(tmp_path, "n_pegs:=1", "fault:=rsi_burst", "rsi_burst_length:=5", "rsi_burst_period:=500",
                   hardware="kuka_rsi")
-    assert rep["outcome"] == "succeeded", rep["reason"]
+    assert_handled(rep, "rsi_burst", "succeeded")
     assert [p["inserted"] for p in rep["pegs"]] == [True]
     assert rep["rsi_counters"]["missed_cycles"] >= 5, rep["rsi_counters"]
     # the robot counts a missing reply for each lost datagram; they are the network's, not late replies
@@ -133,5 +128,3 @@ def test_rsi_packet_loss_bursts_are_braked_through_and_the_run_succeeds(tmp_path
     assert rep["late_rsi_replies_source"] == "robot" and rep["late_rsi_replies"] == robot["host_missed"]
     # (a datagram dropped just before the counters were read may not have its missing reply yet)
     assert robot["dropped"] >= 5 and robot["missing_replies"] - robot["host_missed"] >= robot["dropped"] - 1, robot
-    assert_injected(rep, "rsi_burst")
-    assert_stopped_within_limits(rep)
