@@ -174,7 +174,12 @@ def test_cli_and_spawner(node, roscore):
             assert time.monotonic() < deadline and sp.poll() is None, "spawner did not start jsc3"
             time.sleep(0.05)
         os.killpg(sp.pid, signal.SIGINT)
-        sp.wait(20)
+        try:
+            sp.wait(20)
+        except subprocess.TimeoutExpired:   # say where it hung (one CI run, not reproduced)
+            os.killpg(sp.pid, signal.SIGKILL)
+            out = sp.communicate(timeout=5)[0]
+            pytest.fail(f"spawner still running 20 s after SIGINT; states {_states()}; output:\n{out}")
         assert "jsc3" not in _states()          # stopped and unloaded on shutdown
     finally:
         if sp.poll() is None:
