@@ -58,7 +58,6 @@ class LimitEnforcer:
         self._vhi = np.zeros(n)
         self._vlo = np.zeros(n)
         self._t = np.zeros(n)
-        self._all = np.ones(n, dtype=bool)
         amax = limits.max_acceleration
         self._amax_fin = np.where(np.isfinite(amax), amax, 1e9)
         self._prev_pos_cmd = hw.position.copy()
@@ -102,20 +101,20 @@ class LimitEnforcer:
             # the driver may have sent its own braking step in a late cycle: saturate from what went out
             self.sat.prev[:] = sent
         prev = self.sat.prev
-        brake = self._all if self.hold else self._free
+        free = self._free
         if self.hold:
             # holding: all joints brake together, along the path
             braking_step(prev, self._amax_fin, dt, out=self._brake)
             cmd[:] = self._brake
             self.brake_cycles += 1
-        elif brake.any():
+        elif free.any():
             # joints nobody commands: |v| reduced by amax*dt towards 0, each on its own
             np.multiply(self._amax_fin, dt, out=self._a)
             np.abs(prev, out=self._b)
             np.subtract(self._b, self._a, out=self._b)
             np.maximum(self._b, 0.0, out=self._b)
             np.copysign(self._b, prev, out=self._brake)
-            cmd[brake] = self._brake[brake]
+            cmd[free] = self._brake[free]
             self.brake_cycles += 1
         if self._pos.any():
             cmd[self._pos] = 0.0

@@ -468,12 +468,12 @@ class RsiSimulator:
                     break
                 if msg[0] == "counters":       # cheap, unlike the stats' percentiles
                     control.send(self.counters())
-                    continue
-                if msg[0] == "pause":
-                    self.pause()
-                elif msg[0] == "restart":
-                    self.restart(msg[1] if len(msg) > 1 else None)
-                control.send(self.stats())
+                else:
+                    if msg[0] == "pause":
+                        self.pause()
+                    elif msg[0] == "restart":
+                        self.restart(msg[1] if len(msg) > 1 else None)
+                    control.send(self.stats())
             now = time.monotonic()
             if now - t > self.overrun_tolerance:   # this process stalled: the robot's time stood still
                 self.c["overruns"] += 1
