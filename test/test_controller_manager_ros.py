@@ -155,6 +155,40 @@ def test_rosservice_call_from_subprocess_and_joint_states(node, roscore):
     assert "ok: True" in call("/controller_manager/unload_controller", "name: 'jsc2'").stdout
 
 
+def _spawn_and_interrupt(roscore, name: str, when: str) -> None:
+    sp = subprocess.Popen(["rosrun", "etasl_ros_control", "spawner", name], env=dict(roscore.env, PYTHONUNBUFFERED="1", PYTHONFAULTHANDLER="1"),
+                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    out: list[str] = []
+    try:
+        deadline = time.monotonic() + 30
+        if when == "loaded":        # its log line comes just before the start switch call
+            for line in sp.stdout:
+                out.append(line)
+                if f"spawner: loaded {name}" in line:
+                    break
+            assert sp.poll() is None, "spawner exited before loading: " + "".join(out)
+        else:
+            while _states().get(name) != "running":
+                assert time.monotonic() < deadline and sp.poll() is None, f"spawner did not start {name}"
+                time.sleep(0.02)
+        os.killpg(sp.pid, signal.SIGINT)
+        try:
+            sp.wait(20)
+        except subprocess.TimeoutExpired:   # say where it hung: faulthandler prints every thread
+            os.killpg(sp.pid, signal.SIGABRT)
+            time.sleep(1.0)
+            os.killpg(sp.pid, signal.SIGKILL)
+            out.append(sp.communicate(timeout=5)[0])
+            pytest.fail(f"spawner still running 20 s after SIGINT ({when}); states {_states()}; output:\n"
+                        + "".join(out))
+        out.append(sp.communicate(timeout=5)[0])
+        assert name not in _states(), f"SIGINT when {when}: {name} left {_states()[name]}; output:\n" + "".join(out)
+    finally:
+        if sp.poll() is None:
+            os.killpg(sp.pid, signal.SIGKILL)
+            sp.wait(5)
+
+
 def test_cli_and_spawner(node, roscore):
     def cli(*args):
         return subprocess.run(["rosrun", "etasl_ros_control", "controller_manager", *args], env=roscore.env,
@@ -166,25 +200,10 @@ def test_cli_and_spawner(node, roscore):
     assert "jsc3" not in _states()
     assert cli("start", "ghost").returncode == 1
     assert "joint_state_controller/JointStateController" in cli("list-types").stdout
-    sp = subprocess.Popen(["rosrun", "etasl_ros_control", "spawner", "jsc3"], env=roscore.env,
-                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
-    try:
-        deadline = time.monotonic() + 30
-        while _states().get("jsc3") != "running":
-            assert time.monotonic() < deadline and sp.poll() is None, "spawner did not start jsc3"
-            time.sleep(0.05)
-        os.killpg(sp.pid, signal.SIGINT)
-        try:
-            sp.wait(20)
-        except subprocess.TimeoutExpired:   # say where it hung (one CI run, not reproduced)
-            os.killpg(sp.pid, signal.SIGKILL)
-            out = sp.communicate(timeout=5)[0]
-            pytest.fail(f"spawner still running 20 s after SIGINT; states {_states()}; output:\n{out}")
-        assert "jsc3" not in _states()          # stopped and unloaded on shutdown
-    finally:
-        if sp.poll() is None:
-            os.killpg(sp.pid, signal.SIGKILL)
-            sp.wait(5)
+    # SIGINT once jsc3 is running, and once right after it is loaded (the start switch
+    # is then about to be or being called): either way the spawner exits and leaves nothing loaded
+    for when in ("running", "loaded"):
+        _spawn_and_interrupt(roscore, "jsc3", when)
     bad = subprocess.run(["rosrun", "etasl_ros_control", "spawner", "bad_type"], env=roscore.env,
                          capture_output=True, text=True, timeout=30)
     assert bad.returncode == 1

@@ -4,20 +4,39 @@ Usage: ``spawner [--stopped] [--namespace NS] [--timeout S] [--shutdown-timeout 
 
 Waits up to ``--timeout`` [s] (default 30) for ``NS/controller_manager`` services,
 loads every controller, starts them all in one STRICT switch (unless
-``--stopped``), then stays alive; on SIGINT/shutdown it stops and unloads them.
+``--stopped``), then stays alive; on SIGINT/SIGTERM it stops and unloads them,
+also when the signal comes while it is still loading or starting.
 Exit code 1 when loading or starting fails.
 """
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import time
 
 import rospy
 
 
-def main(argv: list[str] | None = None) -> None:
-    from etasl_ros_control.srv import LoadController, SwitchController, UnloadController
+class _Stop:
+    """SIGINT/SIGTERM only raise a flag; the main thread does the ROS calls.
 
+    rospy's own handler runs its shutdown (XML-RPC to the master) inside the
+    main thread; when the signal lands while that thread is in a master call
+    (a service lookup, the first log line), both want rospy's master-proxy lock
+    and the node hangs. A flag has no lock.
+    """
+
+    def __init__(self):
+        self.requested = False
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._handle)
+
+    def _handle(self, signum, frame) -> None:
+        self.requested = True
+
+
+def main(argv: list[str] | None = None) -> None:
     argv = rospy.myargv(sys.argv if argv is None else argv)[1:]
     ap = argparse.ArgumentParser(prog="spawner", description=__doc__.splitlines()[0])
     ap.add_argument("controllers", nargs="+")
@@ -26,45 +45,73 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--timeout", type=float, default=30.0, help="wait for the services [s]")
     ap.add_argument("--shutdown-timeout", type=float, default=10.0, help="wait on shutdown [s]")
     args = ap.parse_args(argv)
-    rospy.init_node("spawner", anonymous=True)
+    stop = _Stop()
+    rospy.init_node("spawner", anonymous=True, disable_signals=True)
+    code = _run(args, stop)
+    rospy.signal_shutdown("spawner done")
+    sys.exit(code)
+
+
+def _run(args: argparse.Namespace, stop: _Stop) -> int:
+    """Load, start, wait for the stop signal, stop, unload; the exit code."""
+    from etasl_ros_control.srv import LoadController, SwitchController, UnloadController
+
     ns = (args.namespace.rstrip("/") + "/controller_manager") if args.namespace else "controller_manager"
-    try:
-        for s in ("load_controller", "switch_controller", "unload_controller"):
-            rospy.wait_for_service(f"{ns}/{s}", timeout=args.timeout)
-    except rospy.ROSException:
-        rospy.logerr(f"spawner: controller manager services not available at {ns} within {args.timeout} s")
-        sys.exit(1)
+    deadline = time.monotonic() + args.timeout
+    for s in ("load_controller", "switch_controller", "unload_controller"):
+        while True:
+            if stop.requested:
+                return 0
+            try:
+                rospy.wait_for_service(f"{ns}/{s}", timeout=0.2)
+                break
+            except rospy.ROSException:
+                if time.monotonic() > deadline:
+                    rospy.logerr(f"spawner: controller manager services not available at {ns} "
+                                 f"within {args.timeout} s")
+                    return 1
     load = rospy.ServiceProxy(f"{ns}/load_controller", LoadController)
     switch = rospy.ServiceProxy(f"{ns}/switch_controller", SwitchController)
     unload = rospy.ServiceProxy(f"{ns}/unload_controller", UnloadController)
     loaded: list[str] = []
+    started: list[str] = []
 
     def cleanup() -> None:
         try:
-            if not args.stopped and loaded:
-                switch(start_controllers=[], stop_controllers=loaded, strictness=1,
+            if started:
+                switch(start_controllers=[], stop_controllers=list(started), strictness=1,
                        start_asap=False, timeout=args.shutdown_timeout)
-            for n in loaded:
+            for n in reversed(loaded):
                 unload(n)
         except (rospy.ServiceException, rospy.ROSException) as e:
             rospy.logwarn(f"spawner: shutdown cleanup failed: {e}")
 
-    for n in args.controllers:
-        if not load(n).ok:
-            rospy.logerr(f"spawner: failed to load controller '{n}'")
-            cleanup()
-            sys.exit(1)
-        loaded.append(n)
-        rospy.loginfo(f"spawner: loaded {n}")
-    if not args.stopped:
-        if not switch(start_controllers=loaded, stop_controllers=[], strictness=2, start_asap=False,
-                      timeout=0.0).ok:
-            rospy.logerr(f"spawner: failed to start controllers {loaded}")
-            cleanup()
-            sys.exit(1)
-        rospy.loginfo(f"spawner: started {loaded}")
-    rospy.on_shutdown(cleanup)
-    rospy.spin()
+    try:
+        for n in args.controllers:
+            if stop.requested:
+                break
+            if not load(n).ok:
+                rospy.logerr(f"spawner: failed to load controller '{n}'")
+                cleanup()
+                return 1
+            loaded.append(n)
+            rospy.loginfo(f"spawner: loaded {n}")
+        if not args.stopped and not stop.requested:
+            if not switch(start_controllers=loaded, stop_controllers=[], strictness=2, start_asap=False,
+                          timeout=0.0).ok:
+                rospy.logerr(f"spawner: failed to start controllers {loaded}")
+                cleanup()
+                return 1
+            started.extend(loaded)
+            rospy.loginfo(f"spawner: started {loaded}")
+    except (rospy.ServiceException, rospy.ROSException) as e:
+        rospy.logerr(f"spawner: {e}")
+        cleanup()
+        return 1
+    while not stop.requested and not rospy.is_shutdown():
+        time.sleep(0.1)      # a signal interrupts the sleep; the flag is seen within 0.1 s
+    cleanup()
+    return 0
 
 
 if __name__ == "__main__":
