@@ -317,6 +317,29 @@ def test_rotation_input_must_be_orthonormal():
         s.set_input("R", np.diag([1.0, 1.0, 2.0]))
 
 
+def test_frame_matrix_input_fast_path_validates_and_keeps_last_good():
+    # set_input's per-cycle path for a 4x4 ndarray Frame: same layout and rules as flatten_value
+    from etasl_ros_control.rotations import quat_to_matrix
+    from etasl_ros_control.task.values import flatten_value
+    ctx = TaskContext([])
+    ctx.create_input("T", "Frame")
+    s = TaskSolver(ctx, FREE, DT)
+    good = np.eye(4)
+    good[:3, :3] = quat_to_matrix(np.array([0.9, 0.1, -0.3, 0.2]) / np.linalg.norm([0.9, 0.1, -0.3, 0.2]))
+    good[:3, 3] = (0.5, -0.1, 0.35)
+    s.set_input("T", good)
+    assert np.allclose(s.get_input("T"), flatten_value("Frame", good, "T"))
+    mirrored, skewed, nan, inf = good.copy(), good.copy(), good.copy(), good.copy()
+    mirrored[:3, 0] *= -1.0
+    skewed[0, 1] += 1e-3
+    nan[1, 3] = np.nan
+    inf[2, 2] = np.inf
+    for bad, why in ((mirrored, "not a rotation"), (skewed, "not a rotation"), (nan, "NaN"), (inf, "NaN")):
+        with pytest.raises(InputError, match=why):
+            s.set_input("T", bad)
+        assert np.allclose(s.get_input("T"), flatten_value("Frame", good, "T"))
+
+
 def test_failed_solve_brakes_within_acceleration_limits():
     ctx = TaskContext(["j"])
     (qv,) = ctx.robot_variables

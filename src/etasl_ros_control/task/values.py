@@ -75,19 +75,18 @@ def flatten_value(type_name: str, value: Any, name: str = "?") -> np.ndarray:
     return out
 
 
-def _rotation_ok(r: list) -> bool:
-    """Orthonormal with det +1 within ORTHONORMAL_TOL; r is a nested 3x3 list (pure Python: fast)."""
-    (a, b, c), (d, e, f), (g, h, i) = r
-    cols = ((a, d, g), (b, e, h), (c, f, i))
+def _rotation_ok(a: float, b: float, c: float, d: float, e: float, f: float,
+                 g: float, h: float, i: float) -> bool:
+    """Rows (a b c), (d e f), (g h i) orthonormal with det +1 within ORTHONORMAL_TOL.
+
+    Unrolled pure Python: it runs in every cycle's set_input and numpy calls cost
+    microseconds each on 3x3.
+    """
     tol = ORTHONORMAL_TOL
-    for j in range(3):
-        u = cols[j]
-        for k in range(j, 3):
-            v = cols[k]
-            dot = u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
-            if abs(dot - (1.0 if j == k else 0.0)) > tol:
-                return False
-    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) > 0
+    return (abs(a * a + d * d + g * g - 1.0) <= tol and abs(b * b + e * e + h * h - 1.0) <= tol
+            and abs(c * c + f * f + i * i - 1.0) <= tol and abs(a * b + d * e + g * h) <= tol
+            and abs(a * c + d * f + g * i) <= tol and abs(b * c + e * f + h * i) <= tol
+            and a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) > 0)
 
 
 def write_value(type_name: str, value: Any, name: str, out: np.ndarray) -> None:
@@ -96,15 +95,13 @@ def write_value(type_name: str, value: Any, name: str, out: np.ndarray) -> None:
     Same rules as :func:`flatten_value`; ``out`` is untouched when it raises.
     """
     if type_name == "Frame" and isinstance(value, np.ndarray) and value.shape == (4, 4):
-        T = value.tolist()
-        R = [T[0][:3], T[1][:3], T[2][:3]]
-        p = [T[0][3], T[1][3], T[2][3]]
-        flat = [R[0][0], R[1][0], R[2][0], R[0][1], R[1][1], R[2][1], R[0][2], R[1][2], R[2][2]] + p
-        if not all(math.isfinite(x) for x in flat):
+        (a, b, c, x), (d, e, f, y), (g, h, i, z), _ = value.tolist()
+        # one sum is non-finite iff some element is (or all are huge: rejected too)
+        if not math.isfinite(a + b + c + d + e + f + g + h + i + x + y + z):
             raise InputError(f"input '{name}': value has NaN or inf")
-        if not _rotation_ok(R):
+        if not _rotation_ok(a, b, c, d, e, f, g, h, i):
             raise InputError(f"input '{name}': not a rotation matrix")
-        out[:] = flat
+        out[:] = (a, d, g, b, e, h, c, f, i, x, y, z)     # rotation column-major, then origin
         return
     if type_name == "Scalar" and isinstance(value, float):
         if not math.isfinite(value):
