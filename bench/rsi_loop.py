@@ -48,6 +48,8 @@ def main() -> None:
                     help="RSI socket I/O in the driver's child process (default) or in the control loop")
     ap.add_argument("--cpu", default="last",
                     help="CPU shared by the driver's I/O child and the simulator (as smach_peg.launch with sim; -1: none)")
+    ap.add_argument("--wait-spin", type=float, default=None,
+                    help="~rsi/io_wait_spin [s]: the control loop polls for the state this long before it is due")
     args = ap.parse_args()
     tmp = tempfile.mkdtemp(prefix="rsi_bench_")
     stack = Stack(tmp)
@@ -68,7 +70,8 @@ def main() -> None:
                              "output_decimation": 5})
         stack.set("/etasl_control_node/hardware", "kuka_rsi")
         stack.set("/etasl_control_node/rsi", {"bind_host": "127.0.0.1", "bind_port": port, "mode": "velocity",
-                                              "io_process": args.io == "process", "io_cpu": args.cpu})
+                                              "io_process": args.io == "process", "io_cpu": args.cpu,
+                                              **({} if args.wait_spin is None else {"io_wait_spin": args.wait_spin})})
         stack.set("/etasl_control_node/controllers", ["jsc", "etasl"])
         stack.start("rosrun", "etasl_ros_control", "etasl_control_node")
         # the robot starts once the host's RSI socket is bound (it would stop after 100 missed replies)

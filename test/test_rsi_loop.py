@@ -472,3 +472,25 @@ def test_a_frozen_io_child_is_logged_as_frozen_and_the_robot_counts_it_late(sim_
     assert frozen and max(e[5] for e in frozen) >= 0.006, hw.late_log
     st = sim.stats()
     assert st["host_missed"] >= 1, why(hw, sim)     # the simulator ran on: the child alone was late
+
+
+def test_wait_spin_polls_only_while_the_state_is_due(sim_pair):
+    # io_wait_spin: the loop polls for the next state from 0.5 ms before it is due to
+    # 0.5 ms after, and sleeps otherwise: every cycle served, CPU well below one core,
+    # and a silent robot still times out
+    hw, sim = sim_pair("velocity", io="process", io_wait_spin=0.0005)
+    hw.init(10.0)
+    c0 = time.process_time()
+    assert run(hw, 250, sine) == 250, why(hw, sim)
+    cpu = time.process_time() - c0
+    assert cpu < 0.6 * 250 * DT, f"{cpu:.3f} s CPU for {250 * DT:.1f} s of cycles"
+    check_limits_seen_by_robot(sim.stats())
+    sim.pause()
+    while hw.wait_for_cycle(0.2):
+        hw.read(0, DT)
+        hw.write(0, DT)
+    t0 = time.monotonic()
+    c0 = time.process_time()
+    assert not hw.wait_for_cycle(0.3)
+    assert 0.29 <= time.monotonic() - t0 < 1.0
+    assert time.process_time() - c0 < 0.1          # slept, not spun, through the silence

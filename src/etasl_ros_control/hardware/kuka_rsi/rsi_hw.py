@@ -64,6 +64,9 @@ class KukaRsiHW(RobotHW):
             ``"last"``. On a real host give it an isolated CPU (``isolcpus``).
         io_spin: (io_process) the child polls for the controller's command instead of
             sleeping (see ``RsiProcessLink``).
+        io_wait_spin: (io_process) the control loop polls for the next state from this
+            long before it is due instead of sleeping through its arrival [s] (0: off;
+            ``RsiProcessLink(wait_spin=...)``).
 
     Attributes:
         counters: diagnostics counters (name -> int), updated every cycle.
@@ -80,7 +83,7 @@ class KukaRsiHW(RobotHW):
                  correction_limit_deg: float = 90.0, max_consecutive_faults: int = 25,
                  late_reply: float = 0.0035, auto_reconnect: bool = False, io_process: bool = True,
                  reply_deadline: float = 0.003, tune_python: bool = True, io_cpu: int | str = -1,
-                 io_spin: bool = True):
+                 io_spin: bool = True, io_wait_spin: float = 0.0):
         # the stock (position-mode) RSI also takes position commands: PositionJointInterface
         ifaces = (JOINT_STATE_INTERFACE, VELOCITY_JOINT_INTERFACE) + \
             ((POSITION_JOINT_INTERFACE,) if check_mode(mode) == "position" else ())
@@ -105,7 +108,8 @@ class KukaRsiHW(RobotHW):
         if io_process:
             from .rsi_process import RsiProcessLink
             from ...control.realtime import parse_cpu
-            self._link = RsiProcessLink(kw, reply_deadline=reply_deadline, cpu=parse_cpu(io_cpu), spin=io_spin)
+            self._link = RsiProcessLink(kw, reply_deadline=reply_deadline, cpu=parse_cpu(io_cpu), spin=io_spin,
+                                        wait_spin=io_wait_spin)
         else:
             self._link = RsiLink(**kw)
         self.counters = self._link.counters

@@ -64,10 +64,14 @@ class RsiProcessLink:
         spin: wait for the controller's command by polling instead of sleeping (a
             sleeping task on an idle virtual CPU wakes late; costs the CPU only the
             controller's latency, at most ``reply_deadline`` per cycle).
+        wait_spin: the parent's ``wait()`` likewise polls from this long before the
+            next state is due (last receipt + period) instead of sleeping through its
+            arrival [s]; 0: always sleep. Costs the caller's CPU about this much per
+            cycle; it stops polling ``wait_spin`` after the state was due.
     """
 
     def __init__(self, link_kwargs: dict, reply_deadline: float = 0.003, start_timeout: float = 30.0,
-                 cpu: int = -1, spin: bool = True):
+                 cpu: int = -1, spin: bool = True, wait_spin: float = 0.0):
         lim = link_kwargs["limits"]
         cfg = dict(link_kwargs, limits=dict(names=list(lim.names), min_position=list(lim.min_position),
                                             max_position=list(lim.max_position),
@@ -97,6 +101,8 @@ class RsiProcessLink:
         #: time.monotonic() at which the child received the current datagram [s]
         self.rx_time = 0.0
         self._ipoc: int | None = None
+        self._period = float(link_kwargs.get("period", 0.004))
+        self._wait_spin = max(0.0, float(wait_spin))
         self._buf = bytearray(_MAXMSG)
         self._cmd = bytearray(_CMD.size)
         self._sock.settimeout(start_timeout)
@@ -141,16 +147,26 @@ class RsiProcessLink:
         """Next cycle's state from the child (the newest if several queued); False on timeout."""
         if self.state == "closed":
             return False
-        deadline = time.monotonic() + timeout
+        now = time.monotonic()
+        deadline = now + timeout
         got = False
         sock = self._sock
+        spin_from = spin_until = deadline
+        if self._wait_spin > 0.0 and self.rx_time > 0.0:
+            due = self.rx_time + self._period
+            spin_from, spin_until = due - self._wait_spin, min(deadline, due + self._wait_spin)
         while True:
-            remaining = deadline - time.monotonic()
-            sock.settimeout(0.0 if got or remaining <= 0 else remaining)
+            if got or now >= deadline or spin_from <= now < spin_until:
+                sock.settimeout(0.0)        # drain / poll while the state is due (wait_spin)
+            else:
+                sock.settimeout((spin_from if now < spin_from else deadline) - now)
             try:
                 n = sock.recv_into(self._buf)
             except (socket.timeout, BlockingIOError):
-                return got
+                now = time.monotonic()
+                if got or now >= deadline:
+                    return got
+                continue
             if n == 0:
                 self.state, self.fault = "closed", "RSI I/O process exited"
                 return False
@@ -160,6 +176,7 @@ class RsiProcessLink:
                 got = True
             elif kind == b"K":
                 self._status(n)
+            now = time.monotonic()
 
     def reply(self, velocity_command: np.ndarray) -> bool:
         """Send the command for the last state's IPOC; the child limits and sends it."""
