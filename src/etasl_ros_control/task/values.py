@@ -77,7 +77,8 @@ def flatten_value(type_name: str, value: Any, name: str = "?") -> np.ndarray:
 
 def _rotation_ok(a: float, b: float, c: float, d: float, e: float, f: float,
                  g: float, h: float, i: float) -> bool:
-    """Rows (a b c), (d e f), (g h i) orthonormal with det +1 within ORTHONORMAL_TOL.
+    """The matrix with rows (a b c), (d e f), (g h i) is a rotation: orthonormal columns
+    and det +1, within ORTHONORMAL_TOL.
 
     Unrolled pure Python: it runs in every cycle's set_input and numpy calls cost
     microseconds each on 3x3.
@@ -96,7 +97,7 @@ def write_value(type_name: str, value: Any, name: str, out: np.ndarray) -> None:
     """
     if type_name == "Frame" and isinstance(value, np.ndarray) and value.shape == (4, 4):
         (a, b, c, x), (d, e, f, y), (g, h, i, z), _ = value.tolist()
-        # one sum is non-finite iff some element is (or all are huge: rejected too)
+        # the sum is non-finite iff an element is, or it overflows (|element| ~1e308: no pose either)
         if not math.isfinite(a + b + c + d + e + f + g + h + i + x + y + z):
             raise InputError(f"input '{name}': value has NaN or inf")
         if not _rotation_ok(a, b, c, d, e, f, g, h, i):
