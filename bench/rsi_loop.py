@@ -48,6 +48,8 @@ def main() -> None:
                     help="RSI socket I/O in the driver's child process (default) or in the control loop")
     ap.add_argument("--cpu", default="last",
                     help="CPU shared by the driver's I/O child and the simulator (as smach_peg.launch with sim; -1: none)")
+    ap.add_argument("--switch-interval", type=float, default=None,
+                    help="control node ~switch_interval [s] (GIL hand-over to its loop thread)")
     ap.add_argument("--wait-spin", type=float, default=None,
                     help="~rsi/io_wait_spin [s]: the control loop polls for the state this long before it is due")
     args = ap.parse_args()
@@ -73,6 +75,8 @@ def main() -> None:
                                               "io_process": args.io == "process", "io_cpu": args.cpu,
                                               **({} if args.wait_spin is None else {"io_wait_spin": args.wait_spin})})
         stack.set("/etasl_control_node/controllers", ["jsc", "etasl"])
+        if args.switch_interval is not None:
+            stack.set("/etasl_control_node/switch_interval", args.switch_interval)
         stack.start("rosrun", "etasl_ros_control", "etasl_control_node")
         # the robot starts once the host's RSI socket is bound (it would stop after 100 missed replies)
         deadline = time.monotonic() + 30
