@@ -3,6 +3,7 @@ strictness, `rosservice call` from a subprocess, spawner, CLI, /joint_states."""
 from __future__ import annotations
 
 import os
+import select
 import signal
 import subprocess
 import time
@@ -156,17 +157,18 @@ def test_rosservice_call_from_subprocess_and_joint_states(node, roscore):
 
 
 def _spawn_and_interrupt(roscore, name: str, when: str) -> None:
-    sp = subprocess.Popen(["rosrun", "etasl_ros_control", "spawner", name], env=dict(roscore.env, PYTHONUNBUFFERED="1", PYTHONFAULTHANDLER="1"),
-                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    env = dict(roscore.env, PYTHONUNBUFFERED="1", PYTHONFAULTHANDLER="1")
+    sp = subprocess.Popen(["rosrun", "etasl_ros_control", "spawner", name], env=env,
+                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
     out: list[str] = []
     try:
         deadline = time.monotonic() + 30
         if when == "loaded":        # its log line comes just before the start switch call
-            for line in sp.stdout:
-                out.append(line)
-                if f"spawner: loaded {name}" in line:
-                    break
-            assert sp.poll() is None, "spawner exited before loading: " + "".join(out)
+            while f"spawner: loaded {name}" not in "".join(out):
+                left = deadline - time.monotonic()
+                assert left > 0 and sp.poll() is None, "spawner did not load: " + "".join(out)
+                if select.select([sp.stdout], [], [], left)[0]:     # raw reads: no buffered lines missed
+                    out.append(os.read(sp.stdout.fileno(), 65536).decode(errors="replace"))
         else:
             while _states().get(name) != "running":
                 assert time.monotonic() < deadline and sp.poll() is None, f"spawner did not start {name}"
@@ -178,10 +180,10 @@ def _spawn_and_interrupt(roscore, name: str, when: str) -> None:
             os.killpg(sp.pid, signal.SIGABRT)
             time.sleep(1.0)
             os.killpg(sp.pid, signal.SIGKILL)
-            out.append(sp.communicate(timeout=5)[0])
+            out.append(sp.communicate(timeout=5)[0].decode(errors="replace"))
             pytest.fail(f"spawner still running 20 s after SIGINT ({when}); states {_states()}; output:\n"
                         + "".join(out))
-        out.append(sp.communicate(timeout=5)[0])
+        out.append(sp.communicate(timeout=5)[0].decode(errors="replace"))
         assert name not in _states(), f"SIGINT when {when}: {name} left {_states()[name]}; output:\n" + "".join(out)
     finally:
         if sp.poll() is None:
