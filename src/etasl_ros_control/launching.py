@@ -5,17 +5,40 @@ Used by ``make sim`` (nodes/run_sim.py), the benches and the tests that start no
 from __future__ import annotations
 
 import os
+import random
 import signal
 import socket
 import subprocess
 from typing import Mapping, Optional, Sequence
 
 
+#: ports handed out come from below the kernel's ephemeral range (32768-60999 by default):
+#: a socket some other process binds to port 0 in the meantime cannot take them
+PORT_RANGE = (20000, 32768)
+_handed_out: set[tuple[int, int]] = set()
+
+
 def free_port(kind: int = socket.SOCK_STREAM) -> int:
-    """A port free on 127.0.0.1 right now (TCP by default; ``socket.SOCK_DGRAM`` for UDP)."""
-    with socket.socket(socket.AF_INET, kind) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+    """A port free on 127.0.0.1 right now (TCP by default; ``socket.SOCK_DGRAM`` for UDP).
+
+    Picked at random in ``PORT_RANGE`` and never the same twice in one process, so
+    ports chosen for several nodes before any of them binds do not collide, neither
+    with each other nor with the ephemeral ports the started nodes bind meanwhile.
+    """
+    lo, hi = PORT_RANGE
+    rng = random.SystemRandom()
+    for _ in range(200):
+        port = rng.randrange(lo, hi)
+        if (kind, port) in _handed_out:
+            continue
+        with socket.socket(socket.AF_INET, kind) as s:
+            try:
+                s.bind(("127.0.0.1", port))
+            except OSError:
+                continue
+        _handed_out.add((kind, port))
+        return port
+    raise RuntimeError(f"no free {'UDP' if kind == socket.SOCK_DGRAM else 'TCP'} port in {lo}-{hi - 1}")
 
 
 def isolated_ros_env(port: int, home: Optional[str] = None) -> dict:
