@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import socket
 
+import pytest
+
 from etasl_ros_control import launching
 from etasl_ros_control.launching import PORT_RANGE, free_port
 
@@ -21,7 +23,6 @@ def test_ports_are_below_the_ephemeral_range_distinct_and_bindable():
 
 
 def test_a_taken_port_is_not_handed_out(monkeypatch):
-    import pytest
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as taken:
         taken.bind(("127.0.0.1", 0))
         port = taken.getsockname()[1]

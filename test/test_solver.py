@@ -325,7 +325,7 @@ def test_frame_matrix_input_fast_path_validates_and_keeps_last_good():
     ctx.create_input("T", "Frame")
     s = TaskSolver(ctx, FREE, DT)
     good = np.eye(4)
-    good[:3, :3] = quat_to_matrix(np.array([0.9, 0.1, -0.3, 0.2]) / np.linalg.norm([0.9, 0.1, -0.3, 0.2]))
+    good[:3, :3] = quat_to_matrix((0.9, 0.1, -0.3, 0.2))   # normalised by it
     good[:3, 3] = (0.5, -0.1, 0.35)
     s.set_input("T", good)
     assert np.allclose(s.get_input("T"), flatten_value("Frame", good, "T"))

@@ -97,13 +97,13 @@ def write_value(type_name: str, value: Any, name: str, out: np.ndarray) -> None:
     """
     if type_name == "Frame" and isinstance(value, np.ndarray) and value.shape == (4, 4):
         (a, b, c, x), (d, e, f, y), (g, h, i, z), _ = value.tolist()
-        # the sum is non-finite iff an element is, or it overflows (|element| ~1e308: no pose either)
-        if not math.isfinite(a + b + c + d + e + f + g + h + i + x + y + z):
-            raise InputError(f"input '{name}': value has NaN or inf")
-        if not _rotation_ok(a, b, c, d, e, f, g, h, i):
-            raise InputError(f"input '{name}': not a rotation matrix")
-        out[:] = (a, d, g, b, e, h, c, f, i, x, y, z)     # rotation column-major, then origin
-        return
+        # one finite sum means every element is finite; otherwise (a NaN/inf, or a sum that
+        # merely overflowed) the general path below decides, with the same rules
+        if math.isfinite(a + b + c + d + e + f + g + h + i + x + y + z):
+            if not _rotation_ok(a, b, c, d, e, f, g, h, i):
+                raise InputError(f"input '{name}': not a rotation matrix")
+            out[:] = (a, d, g, b, e, h, c, f, i, x, y, z)     # rotation column-major, then origin
+            return
     if type_name == "Scalar" and isinstance(value, float):
         if not math.isfinite(value):
             raise InputError(f"input '{name}': value has NaN or inf")
