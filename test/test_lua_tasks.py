@@ -454,6 +454,25 @@ def test_urdfexpr_frames_match_the_kinematics_and_read_from_param(tmp_path):
         load_task_file(TaskContext(JOINTS), str(p))
 
 
+def test_urdfexpr_joint_names_in_chain_order_of_the_used_transforms(tmp_path):
+    src = """
+    local u = UrdfExpr()
+    u:readFromParam("/robot_description")
+    u:addTransform("l3", "link_3", "link_2")
+    names3 = u:getAllJointNames()
+    u:addTransform("ee", "tool0", "link_4")
+    names = u:getAllJointNames()
+    """
+    _, g = lua(tmp_path, src, joints=JOINTS)
+    # joints above both ends of each transform, root first, each once (fixed joints left out)
+    assert g["names3"] == JOINTS[:3]
+    assert g["names"] == JOINTS
+    with pytest.raises(TaskDefinitionError, match=r"bad\.lua:4: frame 'nolink' not found; valid frames: base_link"):
+        lua(tmp_path, 'local u = UrdfExpr()\nu:readFromParam("/robot_description")\n'
+                      'u:addTransform("x", "nolink", "base_link")\nn = u:getAllJointNames()\n', joints=JOINTS,
+            name="bad.lua")
+
+
 def test_initial_value_latches_at_group_activation_and_make_constant_keeps_the_value(tmp_path):
     src = """
     x = Variable{context=ctx, name="x", initial=0.0}

@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from etasl_ros_control.devices.pose_republisher import (PoseFilter, default_parts, matrix_to_quat,
-                                                        pose_to_matrix, quat_to_matrix)
+from etasl_ros_control.devices.pose_republisher import (PoseFilter, PoseRepublisher, default_parts,
+                                                        matrix_to_quat, pose_to_matrix, quat_to_matrix)
 from etasl_ros_control.launching import stop_process_group
 
 REPO = Path(__file__).resolve().parents[1]
@@ -73,6 +73,61 @@ def test_default_parts():
     assert [p.output for p in parts] == ["peg1_frame", "peg2_frame", "peg3_frame", "peg4_frame",
                                          "peg5_frame", "block_frame"]
     assert parts[0].input_topic == "/camera/parts/peg_1"
+
+
+
+def test_republisher_transforms_filters_and_counts():
+    rep = PoseRepublisher(default_parts(2), "base_link", max_consecutive=3)
+    T_base_camera = T_at(1.0, 0.0, 0.5)
+    calls = []
+
+    def lookup():
+        calls.append(1)
+        return T_base_camera
+
+    out = rep.on_pose("peg_1", T_at(0.1, 0.2, 0.3), 0.0, lookup, "camera_frame")
+    assert np.allclose(out, T_at(1.1, 0.2, 0.8))                       # T_base_camera @ T_camera_part
+    assert rep.on_pose("peg_1", None, 0.0, lookup, "camera_frame") is None
+    assert len(calls) == 1                                              # no lookup for an invalid pose
+    assert rep.on_pose("peg_2", T_at(0, 0, 0), 0.0, lambda: None, "camera_frame") is None
+    st = rep.status()
+    assert st["status"] == "ok"
+    assert st["parts"]["peg_1"]["rejected"]["nan"] == 1 and st["parts"]["peg_1"]["accepted"] == 1
+    assert st["parts"]["peg_2"]["last_reason"] == "tf: no transform camera_frame -> base_link"
+    assert [(p.name, T[0, 3]) for p, T in rep.outputs()] == [("peg_1", pytest.approx(1.1))]
+
+
+def test_republisher_persistent_fault_stops_one_part_until_reset():
+    rep = PoseRepublisher(default_parts(2), max_consecutive=3)
+    eye = lambda: np.eye(4)   # noqa: E731
+    rep.on_pose("peg_1", T_at(0.5, 0, 0), 0.0, eye)
+    rep.on_pose("peg_2", T_at(0.6, 0, 0), 0.0, eye)
+    for _ in range(3):
+        rep.on_pose("peg_1", T_at(0.9, 0, 0), 0.0, eye)                # 40 cm jumps
+    assert rep.status()["status"].startswith("error: peg_1: 3 consecutive rejected poses (last: jump")
+    assert rep.on_pose("peg_1", T_at(0.5, 0, 0), 0.0, eye) is None     # stopped
+    assert [p.name for p, _ in rep.outputs()] == ["peg_2"]              # the other part still served
+    assert rep.on_pose("peg_2", T_at(0.61, 0, 0), 0.0, eye) is not None
+    rep.reset()
+    assert rep.status()["status"] == "ok" and rep.outputs() == []
+    assert rep.on_pose("peg_1", T_at(0.9, 0, 0), 0.0, eye) is not None
+
+
+def test_republisher_markers():
+    rep = PoseRepublisher(default_parts(1, peg_length=0.12, bar_size=(0.25, 0.04, 0.04)), max_consecutive=1)
+    kinds = [m.kind for m in rep.markers()]
+    assert kinds == ["delete", "delete", "text"]                       # nothing good yet
+    rep.active_group = "global.approach"
+    down = T_at(0.5, 0.0, 0.2)
+    rep.on_pose("peg_1", down, 0.0, lambda: np.eye(4))
+    rep.on_pose("bar", T_at(0.4, 0.1, 0.0), 0.0, lambda: np.eye(4))
+    peg, bar, text = rep.markers()
+    assert peg.kind == "cylinder" and peg.scale == (0.02, 0.02, 0.12)
+    assert np.allclose(peg.T_target_marker[:3, 3], (0.5, 0.0, 0.14))    # tip frame -> centre (z to the tip)
+    assert bar.kind == "cube" and np.allclose(bar.T_target_marker[:3, 3], (0.525, 0.1, -0.02))
+    assert text.text == "active: global.approach" and text.ns == "active_group"
+    rep.on_pose("peg_1", T_at(0.9, 0.0, 0.2), 0.0, lambda: np.eye(4))   # a jump: persistent (max 1)
+    assert rep.markers()[0].rgba == (1.0, 0.0, 0.0, 1.0)                # drawn red at the last good pose
 
 
 PROBE = textwrap.dedent(r'''

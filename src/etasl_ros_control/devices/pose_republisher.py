@@ -18,17 +18,22 @@ stack's fault rule:
 The age check is on arrival only: a scan-on-request camera legitimately
 leaves the last good pose untouched for a long time.
 
+:class:`PoseRepublisher` is the ``pose_republisher`` node without ROS: one
+filter per part, the status JSON and the rviz markers as plain
+:class:`MarkerSpec` values; the node does the tf2 lookup and converts messages.
+
 Units: m, rad, s.
 """
 from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Optional, Sequence
+import threading
+from typing import Callable, Optional, Sequence
 
 import numpy as np
 
-__all__ = ["PoseFilter", "PartSpec", "quat_to_matrix", "matrix_to_quat", "pose_to_matrix",
+__all__ = ["PoseFilter", "PoseRepublisher", "MarkerSpec", "PartSpec", "quat_to_matrix", "matrix_to_quat", "pose_to_matrix",
            "default_parts", "REASONS"]
 
 from ..rotations import matrix_to_quat, quat_to_matrix  # noqa: E402  (re-exported)
@@ -159,3 +164,118 @@ class PoseFilter:
         """JSON-able counters."""
         return {"status": self.status, "accepted": self.accepted, "rejected": dict(self.rejected),
                 "consecutive": self.consecutive, "last_reason": self.last_reason}
+
+
+@dataclasses.dataclass(frozen=True)
+class MarkerSpec:
+    """One rviz marker, ROS-free (the node turns it into ``visualization_msgs/Marker``).
+
+    Attributes:
+        ns, id: marker namespace and id.
+        kind: ``cylinder``, ``cube``, ``text`` or ``delete`` (remove ns/id).
+        T_target_marker: marker pose (4x4, marker centre) in the target frame; None for delete.
+        scale: (x, y, z) [m] (text: z is the letter height).
+        rgba: colour, each 0..1.
+        text: the text of a ``text`` marker.
+    """
+
+    ns: str
+    id: int
+    kind: str
+    T_target_marker: Optional[np.ndarray] = None
+    scale: tuple = (0.0, 0.0, 0.0)
+    rgba: tuple = (1.0, 1.0, 1.0, 1.0)
+    text: str = ""
+
+
+PART_RGBA = {"box": (0.45, 0.5, 0.6, 0.5), "ok": (0.1, 0.6, 1.0, 1.0), "error": (1.0, 0.0, 0.0, 1.0)}
+ACTIVE_TEXT_POSITION_M = (0.55, 0.0, 0.45)   # where rviz shows the active group, target frame
+
+
+class PoseRepublisher:
+    """Camera part poses -> task input poses for several parts (thread safe).
+
+    Args:
+        parts: the parts to forward.
+        target_frame: frame of the output poses (for the rejection text).
+        max_age, max_jump, max_jump_angle, max_consecutive: :class:`PoseFilter` settings.
+    """
+
+    def __init__(self, parts: Sequence[PartSpec], target_frame: str = "base_link", max_age: float = 1.0, max_jump: float = 0.05,
+                 max_jump_angle: float = 0.35, max_consecutive: int = 25):
+        self.parts = list(parts)
+        self.target_frame = target_frame
+        self.filters = {p.name: PoseFilter(max_age, max_jump, max_jump_angle, max_consecutive) for p in self.parts}
+        self.active_group = ""
+        self._lock = threading.Lock()
+
+    def on_pose(self, part: str, T_frame_part: Optional[np.ndarray], age: float,
+                T_target_frame: Callable[[], Optional[np.ndarray]], frame: str = "") -> Optional[np.ndarray]:
+        """Offer one camera pose of ``part``.
+
+        Args:
+            part: part name.
+            T_frame_part: the pose in its message frame (None: invalid message).
+            age: message age on arrival [s].
+            T_target_frame: returns the message frame's pose in the target frame
+                (the node's tf2 lookup), None when unavailable; called only for a
+                valid pose of a part that is not in error.
+            frame: the message frame, for the rejection text.
+
+        Returns:
+            T_target_part to publish when accepted, else None.
+        """
+        with self._lock:
+            f = self.filters[part]
+            if f.error is not None:
+                return None
+            if T_frame_part is None:
+                f.offer(None, age)
+                return None
+            T = T_target_frame()
+            if T is None:
+                f.reject("tf", f"no transform {frame} -> {self.target_frame}")
+                return None
+            return f.last_good.copy() if f.offer(T @ T_frame_part, age) else None
+
+    def outputs(self) -> list[tuple[PartSpec, np.ndarray]]:
+        """(part, last good T_target_part) of every part that has one and is not in error."""
+        with self._lock:
+            return [(p, self.filters[p.name].last_good.copy()) for p in self.parts
+                    if self.filters[p.name].error is None and self.filters[p.name].last_good is not None]
+
+    def status(self) -> dict:
+        """JSON-able status: ``ok`` or ``error: <part>: <reason>; ...`` and every part's counters."""
+        with self._lock:
+            errors = [f"{n}: {f.error}" for n, f in self.filters.items() if f.error]
+            return {"status": f"error: {'; '.join(errors)}" if errors else "ok",
+                    "parts": {n: f.counts() for n, f in self.filters.items()}}
+
+    def reset(self) -> None:
+        """Explicit restart: every part's last good pose and error cleared."""
+        with self._lock:
+            for f in self.filters.values():
+                f.reset()
+
+    def markers(self) -> list[MarkerSpec]:
+        """One marker per part (delete while it has no good pose) and the active-group text."""
+        out = []
+        with self._lock:
+            for i, p in enumerate(self.parts):
+                f = self.filters[p.name]
+                if f.last_good is None:
+                    out.append(MarkerSpec("parts", i, "delete"))
+                    continue
+                T = f.last_good.copy()
+                if p.shape == "box":     # the bar's frame is on the top face at one end
+                    T[:3, 3] = T[:3, 3] + T[:3, :3] @ np.array([p.size[0] / 2, 0.0, -p.size[2] / 2])
+                    out.append(MarkerSpec("parts", i, "cube", T, tuple(p.size), PART_RGBA["box"]))
+                else:                    # a peg's frame is at its tip, z towards the tip
+                    T[:3, 3] = T[:3, 3] - T[:3, 2] * (p.size[1] / 2)
+                    out.append(MarkerSpec("parts", i, "cylinder", T, (p.size[0], p.size[0], p.size[1]),
+                                          PART_RGBA["ok" if f.error is None else "error"]))
+            T = np.eye(4)
+            T[:3, 3] = ACTIVE_TEXT_POSITION_M
+            out.append(MarkerSpec("active_group", 0, "text", T, (0.0, 0.0, 0.04), (1.0, 1.0, 1.0, 1.0),
+                                  f"active: {self.active_group or '-'}"))
+        return out

@@ -22,16 +22,17 @@
 
 :Services:
     ``~reset`` (std_srvs/Trigger): explicit restart (clears the error and last good poses).
+
+The node converts messages and looks transforms up; filtering, status and markers are
+:class:`etasl_ros_control.devices.pose_republisher.PoseRepublisher`.
 """
 from __future__ import annotations
 
 import json
-import threading
-
-import numpy as np
 
 
 def main() -> None:
+    import numpy as np
     import rospy
     import tf2_ros
     from geometry_msgs.msg import Pose, PoseStamped, TransformStamped
@@ -40,8 +41,8 @@ def main() -> None:
     from visualization_msgs.msg import Marker, MarkerArray
 
     from ..devices.peg_geometry import load_layout
-    from ..devices.pose_republisher import (PartSpec, PoseFilter, default_parts, matrix_to_quat,
-                                            pose_to_matrix)
+    from ..devices.pose_republisher import PartSpec, PoseRepublisher, default_parts, pose_to_matrix
+    from ..rotations import matrix_to_quat
 
     rospy.init_node("pose_republisher")
     controller = rospy.get_param("~controller", "etasl_controller_cmd")
@@ -56,11 +57,10 @@ def main() -> None:
     else:
         parts = default_parts(layout.n_holes, rospy.get_param("~camera_prefix", "/camera/parts"),
                               layout.peg_length, layout.bar_size)
-    filters = {p.name: PoseFilter(float(rospy.get_param("~max_age", 1.0)),
-                                  float(rospy.get_param("~max_jump", 0.05)),
-                                  float(rospy.get_param("~max_jump_angle", 0.35)),
-                                  int(rospy.get_param("~max_consecutive_faults", 25))) for p in parts}
-    lock = threading.Lock()
+    rep = PoseRepublisher(parts, target, float(rospy.get_param("~max_age", 1.0)),
+                          float(rospy.get_param("~max_jump", 0.05)),
+                          float(rospy.get_param("~max_jump_angle", 0.35)),
+                          int(rospy.get_param("~max_consecutive_faults", 25)))
     buffer = tf2_ros.Buffer()
     tf2_ros.TransformListener(buffer)
     if rospy.get_param("~publish_camera_tf", True):
@@ -78,32 +78,22 @@ def main() -> None:
     outs = {p.name: rospy.Publisher(f"/{controller}/{p.output}", Pose, queue_size=1, latch=True) for p in parts}
     pub_markers = rospy.Publisher("~markers", MarkerArray, queue_size=1, latch=True)
     pub_status = rospy.Publisher("~status", String, queue_size=1, latch=True)
-    active = {"group": ""}
+    marker_types = {"cylinder": Marker.CYLINDER, "cube": Marker.CUBE, "text": Marker.TEXT_VIEW_FACING}
 
-    def transform_of(frame: str, stamp):
+    def transform_of(frame: str, stamp) -> "np.ndarray | None":
         """T_target_frame (4x4) from tf2; None if unavailable."""
         if frame == target:
             return np.eye(4)
+        errors = (tf2_ros.LookupException, tf2_ros.ExtrapolationException, tf2_ros.ConnectivityException)
         try:
             tr = buffer.lookup_transform(target, frame, stamp, tf_timeout)
-        except (tf2_ros.LookupException, tf2_ros.ExtrapolationException, tf2_ros.ConnectivityException):
+        except errors:
             try:   # a scan stamped before the static extrinsic arrived: use the latest
                 tr = buffer.lookup_transform(target, frame, rospy.Time(0), tf_timeout)
-            except (tf2_ros.LookupException, tf2_ros.ExtrapolationException, tf2_ros.ConnectivityException):
+            except errors:
                 return None
         t, q = tr.transform.translation, tr.transform.rotation
         return pose_to_matrix((t.x, t.y, t.z), (q.x, q.y, q.z, q.w))
-
-    def publish_status() -> None:
-        errors = [f"{n}: {f.error}" for n, f in filters.items() if f.error]
-        status = f"error: {'; '.join(errors)}" if errors else "ok"
-        pub_status.publish(String(json.dumps({"status": status, "parts": {n: f.counts() for n, f in filters.items()}})))
-
-    def publish_outputs() -> None:
-        for p in parts:
-            f = filters[p.name]
-            if f.error is None and f.last_good is not None:
-                outs[p.name].publish(to_pose(f.last_good))
 
     def to_pose(T) -> Pose:
         m = Pose()
@@ -114,82 +104,54 @@ def main() -> None:
     def markers() -> MarkerArray:
         arr = MarkerArray()
         now = rospy.Time.now()
-        for i, p in enumerate(parts):
-            f = filters[p.name]
+        for spec in rep.markers():
             m = Marker()
             m.header.frame_id, m.header.stamp = target, now
-            m.ns, m.id = "parts", i
-            if f.last_good is None:
+            m.ns, m.id = spec.ns, spec.id
+            if spec.kind == "delete":
                 m.action = Marker.DELETE
-                arr.markers.append(m)
-                continue
-            T = f.last_good.copy()
-            if p.shape == "box":
-                m.type = Marker.CUBE
-                m.scale.x, m.scale.y, m.scale.z = p.size
-                T[:3, 3] = T[:3, 3] + T[:3, :3] @ np.array([p.size[0] / 2, 0.0, -p.size[2] / 2])
-                m.color = ColorRGBA(0.45, 0.5, 0.6, 0.5)
             else:
-                m.type = Marker.CYLINDER
-                m.scale.x = m.scale.y = p.size[0]
-                m.scale.z = p.size[1]
-                T[:3, 3] = T[:3, 3] - T[:3, 2] * (p.size[1] / 2)    # tip frame -> centre
-                m.color = ColorRGBA(0.1, 0.6, 1.0, 1.0) if f.error is None else ColorRGBA(1.0, 0.0, 0.0, 1.0)
-            m.pose = to_pose(T)
+                m.type = marker_types[spec.kind]
+                m.pose = to_pose(spec.T_target_marker)
+                m.scale.x, m.scale.y, m.scale.z = spec.scale
+                m.color = ColorRGBA(*spec.rgba)
+                m.text = spec.text
             arr.markers.append(m)
-        t = Marker()
-        t.header.frame_id, t.header.stamp = target, now
-        t.ns, t.id, t.type = "active_group", 0, Marker.TEXT_VIEW_FACING
-        t.pose.position.x, t.pose.position.y, t.pose.position.z = 0.55, 0.0, 0.45
-        t.pose.orientation.w = 1.0
-        t.scale.z = 0.04
-        t.color = ColorRGBA(1.0, 1.0, 1.0, 1.0)
-        t.text = f"active: {active['group'] or '-'}"
-        arr.markers.append(t)
         return arr
 
+    def publish_state() -> None:
+        pub_status.publish(String(json.dumps(rep.status())))
+        pub_markers.publish(markers())
+
     def on_pose(msg: PoseStamped, part: PartSpec) -> None:
-        with lock:
-            f = filters[part.name]
-            if f.error is not None:
-                return
-            p, q = msg.pose.position, msg.pose.orientation
-            T_frame_part = pose_to_matrix((p.x, p.y, p.z), (q.x, q.y, q.z, q.w))
-            if T_frame_part is None:
-                f.offer(None, 0.0)
-            else:
-                age = 0.0 if msg.header.stamp.is_zero() else (rospy.Time.now() - msg.header.stamp).to_sec()
-                T_target_frame = transform_of(msg.header.frame_id or target, msg.header.stamp)
-                if T_target_frame is None:
-                    f.reject("tf", f"no transform {msg.header.frame_id} -> {target}")
-                elif f.offer(T_target_frame @ T_frame_part, age):
-                    outs[part.name].publish(to_pose(f.last_good))
-            publish_status()
-            pub_markers.publish(markers())
+        p, q = msg.pose.position, msg.pose.orientation
+        frame = msg.header.frame_id or target
+        age = 0.0 if msg.header.stamp.is_zero() else (rospy.Time.now() - msg.header.stamp).to_sec()
+        T = rep.on_pose(part.name, pose_to_matrix((p.x, p.y, p.z), (q.x, q.y, q.z, q.w)), age,
+                        lambda: transform_of(frame, msg.header.stamp), frame)
+        if T is not None:
+            outs[part.name].publish(to_pose(T))
+        publish_state()
 
     def on_active(msg: String) -> None:
-        active["group"] = msg.data
+        rep.active_group = msg.data
 
     def on_reset(_req) -> TriggerResponse:
-        with lock:
-            for f in filters.values():
-                f.reset()
-            publish_status()
+        rep.reset()
+        pub_status.publish(String(json.dumps(rep.status())))
         return TriggerResponse(success=True, message="reset: last good poses and errors cleared")
 
     subs = [rospy.Subscriber(p.input_topic, PoseStamped, on_pose, callback_args=p, queue_size=10) for p in parts]
     subs.append(rospy.Subscriber("~active_group", String, on_active, queue_size=1))
     rospy.Service("~reset", Trigger, on_reset)
-    with lock:
-        publish_status()
+    pub_status.publish(String(json.dumps(rep.status())))
 
     if rate_hz > 0:
         def tick(_evt) -> None:
             try:
-                with lock:
-                    publish_outputs()
-                    pub_markers.publish(markers())
-                    publish_status()
+                for part, T in rep.outputs():
+                    outs[part.name].publish(to_pose(T))
+                publish_state()
             except Exception as exc:  # never raise out of the loop
                 rospy.logerr_throttle(5.0, f"pose_republisher: {exc}")
         rospy.Timer(rospy.Duration(1.0 / rate_hz), tick)

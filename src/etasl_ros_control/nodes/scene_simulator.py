@@ -2,7 +2,9 @@
 
 Robot pose: the node computes forward kinematics itself (pinocchio on the
 package URDF) from ``/joint_states``, so it needs no robot_state_publisher
-and sees the same joint sample the controller saw.
+and sees the same joint sample the controller saw. The node only converts
+messages: input checks, fault rule, grasp and physics are
+:class:`etasl_ros_control.devices.scene_plant.ScenePlant`.
 
 :ROS Parameters:
     ``~layout`` (str, package ``config/peg_layout.yaml``): cell layout.
@@ -45,13 +47,7 @@ and sees the same joint sample the controller saw.
 """
 from __future__ import annotations
 
-import dataclasses
-import json
-import math
-import threading
 import time
-
-import numpy as np
 
 
 def main() -> None:
@@ -63,44 +59,34 @@ def main() -> None:
     from std_srvs.srv import Trigger, TriggerResponse
 
     from ..devices.peg_geometry import load_layout
-    from ..devices.pose_republisher import matrix_to_quat
-    from ..devices.scene_sim import ARM_JOINTS, SceneSim, ToolKinematics, gripper_closed, parse_camera_faults
+    from ..devices.scene_plant import ScenePlant, exact_grasp, parse_peg_numbers
+    from ..devices.scene_sim import ToolKinematics
     from ..exceptions import InputError
     from ..msg import Robotiq2FGripper_robot_input
+    from ..rotations import matrix_to_quat
 
     rospy.init_node("scene_simulator")
     overrides = {}
     if rospy.has_param("~peg_set"):
         overrides["peg_set"] = rospy.get_param("~peg_set")
     layout = load_layout(rospy.get_param("~layout", "") or None, overrides)
-    seed = int(rospy.get_param("~seed", layout.seed))
     noise = bool(rospy.get_param("~noise", layout.camera.noise))
-    if not bool(rospy.get_param("~grasp_residual", noise)):     # the gripper centres exactly
-        layout = dataclasses.replace(layout, grasp=dataclasses.replace(layout.grasp, precision=0.0,
-                                                                       tilt_precision=0.0))
-    kin = ToolKinematics(rospy.get_param("~urdf", "") or None)
+    if not bool(rospy.get_param("~grasp_residual", noise)):
+        layout = exact_grasp(layout)
+    plant = ScenePlant(layout, ToolKinematics(rospy.get_param("~urdf", "") or None),
+                       seed=int(rospy.get_param("~seed", layout.seed)), noise=noise,
+                       missing=parse_peg_numbers(rospy.get_param("~missing_pegs", [])),
+                       camera_fault=rospy.get_param("~camera_fault", ""),
+                       max_input_age_s=float(rospy.get_param("~max_input_age", 0.5)),
+                       max_consecutive_faults=int(rospy.get_param("~max_consecutive_faults", 25)))
     rate_hz = float(rospy.get_param("~rate_hz", 50.0))
     scan_rate_hz = float(rospy.get_param("~scan_rate_hz", 0.0))
     prefix = rospy.get_param("~camera_prefix", "/camera/parts").rstrip("/")
-    max_age = float(rospy.get_param("~max_input_age", 0.5))
-    max_faults = int(rospy.get_param("~max_consecutive_faults", 25))
-    missing = _peg_list(rospy.get_param("~missing_pegs", []))
-    base = layout.base_frame
-    stroke = 0.0425
+    if plant.missing_pegs or plant.camera_faults:
+        rospy.logwarn("scene_simulator: fault injection: missing pegs %s, camera faults %s",
+                      plant.missing_pegs, [f.spec() for f in plant.camera_faults])
 
-    def new_scene() -> SceneSim:
-        return SceneSim(layout, seed=seed, noise=noise, missing=missing)
-
-    lock = threading.Lock()
-    s = {"sim": new_scene(), "q": None, "q_time": None, "bad": 0,
-         "bad_total": 0, "error": None, "closed": False, "gpo": None, "scans": 0, "last_state": None,
-         "last_state_time": 0.0}
-
-    s["sim"].set_camera_faults(parse_camera_faults(rospy.get_param("~camera_fault", ""), s["sim"].part_names()))
-    if missing or s["sim"].camera_faults:
-        rospy.logwarn("scene_simulator: fault injection: missing pegs %s, camera faults %s", missing,
-                      [f.spec() for f in s["sim"].camera_faults])
-    pub_parts = {n: rospy.Publisher(f"{prefix}/{n}", PoseStamped, queue_size=50) for n in s["sim"].part_names()}
+    pub_parts = {n: rospy.Publisher(f"{prefix}/{n}", PoseStamped, queue_size=50) for n in plant.part_names()}
     pub_wrench = rospy.Publisher("~contact_wrench", WrenchStamped, queue_size=5)
     pub_state = rospy.Publisher("~state", String, queue_size=1, latch=True)
     pub_status = rospy.Publisher("~status", String, queue_size=1, latch=True)
@@ -109,48 +95,15 @@ def main() -> None:
     wrench = WrenchStamped()
     wrench.header.frame_id = "ft_frame"
 
-    def status() -> str:
-        if s["error"]:
-            return f"error: {s['error']}"
-        return "ok" if s["q"] is not None else "waiting for /joint_states"
-
     def on_joints(msg: JointState) -> None:
-        try:
-            idx = [msg.name.index(n) for n in ARM_JOINTS]
-        except ValueError:
-            return  # another publisher's joints (e.g. the fingers)
-        with lock:
-            try:
-                q = np.array([msg.position[i] for i in idx], float)
-            except IndexError:
-                q = np.full(6, math.nan)
-            if not np.all(np.isfinite(q)):
-                s["bad"] += 1
-                s["bad_total"] += 1
-                if s["bad"] >= max_faults and not s["error"]:
-                    s["error"] = f"{s['bad']} consecutive bad /joint_states (NaN or short)"
-                return
-            s["bad"] = 0
-            s["q"], s["q_time"] = q, time.monotonic()
+        plant.on_joints(msg.name, msg.position, time.monotonic())
 
     def on_gripper(msg) -> None:
-        with lock:
-            closed = gripper_closed(msg.gACT, msg.gPR, msg.gOBJ, layout.grasp.close_request_min, s["closed"])
-            changed = closed != s["closed"]
-            s["closed"] = closed
-            s["gpo"] = int(msg.gPO)
-            if changed and s["q"] is not None and not s["error"]:
-                # grasp / release now, at the pose the robot holds while the fingers act: the
-                # sequence moves on (lift, retract) as soon as it sees this same status, so the
-                # next periodic step could already see the robot moving away
-                T_tip, T_ft = kin.fk(s["q"], ("peg_tip", "ft_frame"))
-                s["sim"].update(T_tip, T_ft, closed)
+        plant.on_gripper(msg.gACT, msg.gPR, msg.gOBJ, msg.gPO)
 
     def publish_scan() -> int:
         stamp = rospy.Time.now()
-        with lock:
-            scan = s["sim"].scan()
-            s["scans"] += 1
+        scan = plant.scan()
         for name, T in scan.items():
             m = PoseStamped()
             m.header.stamp, m.header.frame_id = stamp, layout.camera.frame
@@ -162,80 +115,57 @@ def main() -> None:
 
     def on_scan(_req) -> TriggerResponse:
         n = publish_scan()
-        return TriggerResponse(success=True, message=f"scan {s['scans']}: {n} part poses in {layout.camera.frame}")
+        return TriggerResponse(success=True, message=f"scan {plant.scans}: {n} part poses in {layout.camera.frame}")
 
     def on_camera_fault(msg: String) -> None:
         try:
-            faults = parse_camera_faults(msg.data, s["sim"].part_names())
+            faults = plant.set_camera_faults(msg.data)
         except InputError as exc:
             rospy.logerr(f"scene_simulator: camera fault ignored: {exc}")
             return
-        with lock:
-            s["sim"].set_camera_faults(faults)
         rospy.logwarn("scene_simulator: camera faults now %s", [f.spec() for f in faults])
 
     def on_restart(_req) -> TriggerResponse:
-        with lock:
-            s["error"], s["bad"], s["q"], s["q_time"] = None, 0, None, None
+        plant.restart()
         return TriggerResponse(success=True, message="restarted")
 
     def on_reset_scene(_req) -> TriggerResponse:
-        with lock:
-            faults = s["sim"].camera_faults
-            s["sim"] = new_scene()
-            s["sim"].set_camera_faults(faults)
-            s["last_state"] = None
+        plant.reset_scene()
         return TriggerResponse(success=True, message="scene reset: pegs in the rack")
 
     def tick(_evt) -> None:
         try:
-            step()
+            publish(plant.step(time.monotonic()), rospy.Time.now())
         except Exception as exc:  # nothing raises out of the loop
             if rospy.is_shutdown():
                 return            # publishers close at shutdown: not a scene fault
-            with lock:
-                s["error"] = s["error"] or f"scene update failed: {exc}"
+            plant.fail(f"scene update failed: {exc}")
             rospy.logerr_throttle(5.0, f"scene_simulator: {exc}")
 
-    def step() -> None:
-        now = rospy.Time.now()
-        with lock:
-            if s["q"] is not None and not s["error"] and time.monotonic() - s["q_time"] > max_age:
-                s["error"] = f"/joint_states older than {max_age:.3f} s"
-            sim = s["sim"]
-            running = s["q"] is not None and not s["error"]
-            if running:
-                T_tip, T_ft = kin.fk(s["q"], ("peg_tip", "ft_frame"))
-                w = sim.update(T_tip, T_ft, s["closed"])
-                wrench.header.stamp = now
-                f, t = wrench.wrench.force, wrench.wrench.torque
-                f.x, f.y, f.z, t.x, t.y, t.z = (float(v) for v in w)
-            transforms = []
-            for peg in sim.pegs:
-                tr = TransformStamped()
-                tr.header.stamp, tr.header.frame_id, tr.child_frame_id = now, base, peg.name
-                tr.transform.translation.x, tr.transform.translation.y, tr.transform.translation.z = \
-                    (float(v) for v in peg.T_base[:3, 3])
-                (tr.transform.rotation.x, tr.transform.rotation.y, tr.transform.rotation.z,
-                 tr.transform.rotation.w) = matrix_to_quat(peg.T_base[:3, :3])
-                transforms.append(tr)
-            state = sim.state()
-            state["status"], state["bad_joint_states"], state["scans"] = status(), s["bad_total"], s["scans"]
-            text = json.dumps(state, sort_keys=True)
-            gpo = s["gpo"]
-        if running:
+    def publish(out, now) -> None:
+        if out.wrench_ft is not None:
+            wrench.header.stamp = now
+            f, t = wrench.wrench.force, wrench.wrench.torque
+            f.x, f.y, f.z, t.x, t.y, t.z = (float(v) for v in out.wrench_ft)
             pub_wrench.publish(wrench)
+        transforms = []
+        for name, T in out.T_base_pegs:
+            tr = TransformStamped()
+            tr.header.stamp, tr.header.frame_id, tr.child_frame_id = now, layout.base_frame, name
+            tr.transform.translation.x, tr.transform.translation.y, tr.transform.translation.z = \
+                (float(v) for v in T[:3, 3])
+            (tr.transform.rotation.x, tr.transform.rotation.y, tr.transform.rotation.z,
+             tr.transform.rotation.w) = matrix_to_quat(T[:3, :3])
+            transforms.append(tr)
         tfb.sendTransform(transforms)
-        mono = time.monotonic()
-        if text != s["last_state"] or mono - s["last_state_time"] > 1.0:
-            pub_state.publish(String(text))
-            pub_status.publish(String(state["status"]))
-            s["last_state"], s["last_state_time"] = text, mono
-        if gpo is not None:
+        if out.state_json is not None:
+            pub_state.publish(String(out.state_json))
+            pub_status.publish(String(out.status))
+        if out.finger_position_m is not None:
             js = JointState()
             js.header.stamp = now
             js.name = ["finger_joint", "right_finger_joint"]
-            js.position = [stroke * min(gpo, 255) / 255.0] * 2
+            js.position = [out.finger_position_m] * 2
             pub_fingers.publish(js)
 
     rospy.Subscriber(rospy.get_param("~joint_states_topic", "/joint_states"), JointState, on_joints, queue_size=5)
@@ -249,18 +179,3 @@ def main() -> None:
     if scan_rate_hz > 0:
         rospy.Timer(rospy.Duration(1.0 / scan_rate_hz), lambda _e: publish_scan())
     rospy.spin()
-
-
-def _peg_list(value) -> list[int]:
-    """Peg numbers from a parameter: a list, one int, or a string like ``'[2, 3]'`` / ``'2,3'``."""
-    from ..exceptions import InputError
-    if value is None or value == "":
-        return []
-    if isinstance(value, (int, float)):
-        value = [value]
-    if isinstance(value, str):
-        value = [v for v in value.strip().strip("[]").replace(",", " ").split() if v]
-    try:
-        return [int(v) for v in value]
-    except (TypeError, ValueError):
-        raise InputError(f"~missing_pegs must be a list of peg numbers 1..5, got {value!r}") from None

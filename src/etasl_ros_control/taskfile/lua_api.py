@@ -25,6 +25,7 @@ from .. import geometric3 as G3
 from ..exceptions import TaskDefinitionError
 from ..paths import PACKAGE_DIR
 from ..expressions import Expr, Frame, Rotation, Scalar, Twist, Vector, Wrench, from_flat
+from ..kinematics.chain import MOVABLE, urdf_tree
 from ..task.context import TaskContext
 
 __all__ = ["EtaslApi", "MODULES", "EXTENDED_TYPES"]
@@ -119,7 +120,6 @@ class UrdfExpr:
         self.xml: Optional[str] = None
         self.source = ""
         self.transforms: list[tuple[str, str, str]] = []
-        self._robot = None
 
     def readFromFile(self, filename: str) -> None:
         path = self._api.resolve_file(_text("readFromFile", "filename", filename))
@@ -143,38 +143,22 @@ class UrdfExpr:
             _text("addTransform", k, v)
         self.transforms.append((name, link_of, link_wrt))
 
-    def _model(self, ctx: TaskContext):
+    def _urdf(self) -> str:
         if self.xml is None:
             raise TaskDefinitionError("UrdfExpr: read a URDF first (readFromFile, readFromParam or readFromString)")
-        return ctx.robot(self.xml)
+        return self.xml
 
     def getExpressions(self, ctx: Any) -> dict[str, Frame]:
-        ctx = self._api.context("UrdfExpr:getExpressions", ctx)
-        robot = self._model(ctx)
-        self._robot = robot
+        robot = self._api.context("UrdfExpr:getExpressions", ctx).robot(self._urdf())
         return {name: robot.frame(link, base) for name, link, base in self.transforms}
 
     def getAllJointNames(self) -> list[str]:
-        robot = self._robot or self._model(self._api.ctx)
+        tree = urdf_tree(self._urdf())
         used: list[str] = []
         for _, link, base in self.transforms:
-            for j in _chain_joints(robot, link, base):
-                if j not in used:
-                    used.append(j)
+            for end in (base, link):     # the movable joints from the root to each end, chain order
+                used += [j for j, jtype in tree.path(end) if jtype in MOVABLE and j not in used]
         return used
-
-
-def _chain_joints(robot, link: str, base: str) -> list[str]:
-    """Movable joints from the root to ``link`` and to ``base``, in chain order."""
-    out = []
-    for end in (base, link):
-        chain, cur = [], end
-        while cur in robot._parent:
-            j, cur = robot._parent[cur]
-            if j.type != "fixed":
-                chain.append(j.name)
-        out += [j for j in reversed(chain) if j not in out]
-    return out
 
 
 def _text(fname: str, key: str, x: Any) -> str:
