@@ -44,17 +44,18 @@ sequence gaps are counted. A shutdown (SIGINT) is never reported as a sensor err
     - ``~stats`` (std_srvs/Trigger): the counters as JSON in ``message``: ``status``,
       ``packets``, ``bad_packets``, ``gaps``, ``lost``, ``status_errors``, ``status_warnings``,
       ``status_bits`` ({bit name: records}), ``last_status`` (hex), ``errors``, ``recoveries``.
+
+The node converts messages only; the loop's rules are
+:class:`etasl_ros_control.devices.netft_driver.NetFTDriver`.
 """
 from __future__ import annotations
 
-import threading
 import time
 from typing import Optional
 
 from etasl_ros_control.devices.netft import COUNTS_PER_FORCE, COUNTS_PER_TORQUE, NetFTClient
 
 PERSISTENT_FAULT_CYCLES = 25
-RESTART_PERIOD_S = 0.5
 WRENCH_TYPES = ("stamped", "plain")
 
 
@@ -68,6 +69,7 @@ def main(argv: Optional[list] = None) -> None:
     from std_srvs.srv import Trigger, TriggerResponse
 
     from etasl_ros_control.devices.netft import RdtHealth
+    from etasl_ros_control.devices.netft_driver import NetFTDriver
     from etasl_ros_control.exceptions import EtaslError
 
     rospy.init_node("netft_driver", argv=argv)
@@ -75,9 +77,6 @@ def main(argv: Optional[list] = None) -> None:
         wrench_type = str(rospy.get_param("~wrench_type", "stamped"))
         if wrench_type not in WRENCH_TYPES:
             raise EtaslError(f"~wrench_type '{wrench_type}'; valid: {', '.join(WRENCH_TYPES)}")
-        rate_hz = float(rospy.get_param("~rate", 0.0))
-        if rate_hz < 0:
-            raise EtaslError(f"~rate={rate_hz} must be >= 0")
         client = NetFTClient(address=str(rospy.get_param("~address", "192.168.1.1")),
                              port=int(rospy.get_param("~port", 49152)),
                              max_age_s=float(rospy.get_param("~max_age", 0.1)),
@@ -85,7 +84,8 @@ def main(argv: Optional[list] = None) -> None:
                                                                     COUNTS_PER_FORCE)),
                              counts_per_torque=float(rospy.get_param("~counts_per_torque",
                                                                      COUNTS_PER_TORQUE)))
-        health = RdtHealth(PERSISTENT_FAULT_CYCLES, int(rospy.get_param("~recover_after", 25)))
+        driver = NetFTDriver(client, RdtHealth(PERSISTENT_FAULT_CYCLES, int(rospy.get_param("~recover_after", 25))),
+                             rate_hz=float(rospy.get_param("~rate", 0.0)))
     except (EtaslError, OSError, ValueError) as exc:
         rospy.logfatal("netft_driver: %s", exc)
         raise SystemExit(1) from exc
@@ -93,101 +93,66 @@ def main(argv: Optional[list] = None) -> None:
     stamped = wrench_type == "stamped"
     pub = rospy.Publisher("netft_data", WrenchStamped if stamped else Wrench, queue_size=10)
     status_pub = rospy.Publisher("~status", String, queue_size=1, latch=True)
-    lock = threading.Lock()
-    restart_requested = [False]
-    published = [health.status]
+    published = [driver.status]
 
     def publish_status(event: str) -> None:
         """Log and latch the state on a change (never during shutdown: that is not the sensor's fault)."""
-        text = health.status
+        text = driver.status
         if text == published[0] or rospy.is_shutdown():
             return
         was, published[0] = published[0], text
         if event == "recovered":
             rospy.logwarn("netft_driver: recovered after %d good records in a row (was: %s)",
-                          health.recover_after, was)
+                          driver.health.recover_after, was)
         elif text.startswith("error"):
             rospy.logerr("netft_driver: %s", text)
         else:
             rospy.loginfo("netft_driver: %s", text)
         status_pub.publish(String(data=text))
 
-    def stats() -> dict:
-        return {"status": health.status, "packets": client.packets, "bad_packets": client.bad_packets,
-                "gaps": client.gaps, "lost": client.lost, "status_errors": client.status_errors,
-                "status_warnings": client.status_warnings, "status_bits": dict(client.status_bit_counts),
-                "last_status": f"0x{client.last_status:08X}", "errors": health.errors,
-                "recoveries": health.recoveries}
-
     def on_bias(_req) -> TriggerResponse:
-        with lock:
-            status = health.status
-        if status != "ok":
-            return TriggerResponse(success=False, message=f"not biased: {status}")
-        ok = client.bias()
-        return TriggerResponse(success=ok, message="bias request sent" if ok else "send failed")
+        ok, message = driver.bias()
+        return TriggerResponse(success=ok, message=message)
 
     def on_restart(_req) -> TriggerResponse:
-        with lock:
-            restart_requested[0] = True
+        driver.request_restart()
         return TriggerResponse(success=True, message="restarting streaming")
 
     def on_stats(_req) -> TriggerResponse:
-        with lock:
-            return TriggerResponse(success=True, message=json.dumps(stats()))
+        return TriggerResponse(success=True, message=json.dumps(driver.stats()))
 
     rospy.Service("~bias", Trigger, on_bias)
     rospy.Service("~restart", Trigger, on_restart)
     rospy.Service("~stats", Trigger, on_stats)
-    status_pub.publish(String(data=health.status))
+    status_pub.publish(String(data=driver.status))
 
     msg_s = WrenchStamped()
     msg_s.header.frame_id = frame_id
     msg_p = msg_s.wrench
-    min_period = 1.0 / rate_hz if rate_hz > 0 else 0.0
-    timeout_s = min(client.max_age_s / 4.0, 0.05)
-    client.start_streaming()
-    last_start = time.monotonic()
-    last_pub = -float("inf")
+    driver.start(time.monotonic())
     last_report = time.monotonic()
     try:
         while not rospy.is_shutdown():
-            with lock:
-                restart, restart_requested[0] = restart_requested[0], False
-                if restart:
-                    health.reset()
-            if restart:
-                client.start_streaming()
-                last_start = time.monotonic()
+            if driver.restart_if_requested(time.monotonic()):
                 publish_status("restart")
-            bad_before, status_before = client.bad_packets, client.status_errors
-            rec = client.receive(timeout_s)
-            now = time.monotonic()
+            rec = driver.receive()
             if rospy.is_shutdown():
                 break
-            with lock:
-                event = health.step(rec, client, bad_before, status_before)
-                ok = health.ok
-                status = health.status
-            if event:
-                publish_status(event)
-            if rec is None and status != "ok" and now - last_start >= RESTART_PERIOD_S \
-                    and now - (client.last_time or 0.0) >= RESTART_PERIOD_S:
-                client.start_streaming()          # waiting, or silent in error: ask again
-                last_start = now
-            if rec is not None and ok and now - last_pub >= min_period:
-                force, torque = client.wrench(rec)
-                msg_p.force.x, msg_p.force.y, msg_p.force.z = force
-                msg_p.torque.x, msg_p.torque.y, msg_p.torque.z = torque
+            now = time.monotonic()
+            step = driver.process(rec, now)
+            if step.event:
+                publish_status(step.event)
+            if step.force_N is not None:
+                msg_p.force.x, msg_p.force.y, msg_p.force.z = step.force_N
+                msg_p.torque.x, msg_p.torque.y, msg_p.torque.z = step.torque_Nm
                 if stamped:
                     msg_s.header.stamp = rospy.Time.now()
                     pub.publish(msg_s)
                 else:
                     pub.publish(msg_p)
-                last_pub = now
             if now - last_report >= 1.0:
                 last_report = now
-                rospy.logdebug("netft_driver: %s", json.dumps(stats()))
+                rospy.logdebug("netft_driver: %s", json.dumps(driver.stats()))
     except rospy.ROSInterruptException:
         pass
     finally:
