@@ -8,7 +8,8 @@ faces it came from, a confidence in (0, 1] and, for fits, the clearance:
 * **coaxial cylinders**, one a bore and one a shaft, radii within the fit
   tolerance (a clearance fit up to ``fit`` on the radius, an interference up
   to ``interference``), overlapping along the axis: *concentric*
-  (cylinder-cylinder; e.g. "diameter 20.000 / 19.990: clearance 0.010 mm");
+  (cylinder-cylinder; e.g. "diameter 20.000 / 19.990: clearance 0.010 mm, ISO 286 H7/g6
+  or H7/h6 at 20 mm", :mod:`.iso_fits`);
 * **coaxial bores** (both holes of equal radius, e.g. a bolt through two
   stacked plates), adjacent along the axis, no contact: *concentric*,
   confidence 0.5 (aligned by design);
@@ -38,6 +39,7 @@ from typing import Any
 
 import numpy as np
 
+from .iso_fits import iso_fit_text
 from .model import Mate, MateEntity
 from .step_reader import MM, Feature, StepAssembly, StepComponent, feature_in_assembly
 
@@ -79,10 +81,11 @@ class InferredMate:
 
 
 def fit_description(r_hole: float, r_shaft: float) -> str:
-    """"diameter 20.000 / 19.990 mm: clearance 0.010 mm" for radii [m]."""
-    c = 2.0 * (r_hole - r_shaft) / MM
+    """"diameter 20.000 / 19.990 mm: clearance 0.010 mm, ISO 286 H7/g6 or H7/h6 at 20 mm" for radii [m]."""
+    d_hole, d_shaft = 2 * r_hole / MM, 2 * r_shaft / MM
+    c = d_hole - d_shaft
     kind = "clearance" if c > 1e-6 else ("interference" if c < -1e-6 else "line to line")
-    return f"diameter {2 * r_hole / MM:.3f} / {2 * r_shaft / MM:.3f} mm: {kind} {abs(c):.3f} mm"
+    return f"diameter {d_hole:.3f} / {d_shaft:.3f} mm: {kind} {abs(c):.3f} mm, {iso_fit_text(d_hole, d_shaft)}"
 
 
 # ------------------------------------------------------------------ geometry helpers
