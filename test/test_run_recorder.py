@@ -70,6 +70,16 @@ def test_a_missing_control_report_is_unmeasured_and_fails_validation():
     assert any("saturation_events" in p for p in validate_report(rep))
 
 
+def test_a_sequence_that_never_started_has_no_makespan():
+    rec = recorder()
+    feed_motion(rec, n=100)                       # the robot's joint states still span 0.4 s
+    rec.on_result(json.dumps({"outcome": "aborted", "reason": "controller not available", "pegs": [],
+                              "makespan_s": None}))
+    rep, _ = rec.build(None, "not fetched", None, "", {})
+    assert rep["makespan_s"] is None and rep["lb_ratio"] is None
+    assert rep["unmeasured"]["makespan_s"] == "the sequence did not start: controller not available"
+
+
 def test_a_speeding_joint_is_a_host_limit_violation():
     rec = recorder()
     lim = rec.cfg.limits

@@ -25,7 +25,8 @@
     ``~structure`` (String JSON, latched): the machine's states and transitions
     (:func:`..sequence.graph.machine_structure`; ``rosrun etasl_ros_control smach_graph`` draws it);
     ``~progress`` (String JSON, one per placed peg); ``~result`` (String JSON, latched):
-    ``{outcome, reason, pegs: [{peg, retries, time_s, state}], makespan_s, input_faults}``;
+    ``{outcome, reason, pegs: [{peg, retries, time_s, state}], makespan_s, input_faults}`` (``makespan_s``
+    null when the run aborts before it starts: controller or gripper driver not there);
     ``input_faults``: one ``{state, part, scans, nonfinite, outliers, used}`` per scan request
     that rejected camera poses (NaN, or outliers > 5 mm / 0.05 rad from the median;
     fewer than a majority usable for the peg being picked or the bar aborts the run).
@@ -99,12 +100,15 @@ def main() -> None:
     sm.register_transition_cb(on_transition)
     sm.register_start_cb(on_transition)
     state_pub.publish(String("WAITING"))
+
+    def abort_before_start(reason: str) -> None:
+        # nothing ran, so nothing was timed: the makespan is null (never 0), the reason says why
+        result_pub.publish(String(json.dumps({"outcome": "aborted", "reason": reason, "pegs": progress.as_list(),
+                                              "makespan_s": None, "input_faults": []})))
     try:
         rospy.wait_for_service(f"/{cfg.controller}/activate_cmd", timeout=float(rospy.get_param("~wait_timeout", 60.0)))
     except rospy.ROSException:
-        result_pub.publish(String(json.dumps({"outcome": "aborted", "reason": "controller not available",
-                                              "pegs": progress.as_list(), "makespan_s": 0.0,
-                                              "input_faults": []})))
+        abort_before_start("controller not available")
         rospy.logerr("peg_sequence: controller %s not available", cfg.controller)
         rospy.spin()
         return
@@ -121,9 +125,7 @@ def main() -> None:
     while not ready.wait(0.05) and not rospy.is_shutdown() and _wall.monotonic() < w_end:
         pass
     if not ready.is_set():
-        result_pub.publish(String(json.dumps({"outcome": "aborted", "reason": "gripper driver not communicating",
-                                              "pegs": progress.as_list(), "makespan_s": 0.0,
-                                              "input_faults": []})))
+        abort_before_start("gripper driver not communicating")
         rospy.logerr("peg_sequence: no status from the gripper driver without a communication fault")
         rospy.spin()
         return

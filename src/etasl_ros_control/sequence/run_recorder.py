@@ -284,9 +284,14 @@ class RunRecorder:
         head = headline_figures(cfg.harness, ctl, ctl_err, robot, robot_err, host, "no /joint_states received",
                                 rt_policies=rt_policies)
         unmeasured = dict(head["unmeasured"])
-        makespan = result.get("makespan_s", float(t[-1] - t[0]) if len(t) > 1 else None)
-        if makespan is None:
-            unmeasured["makespan_s"] = "no sequence result and fewer than two /joint_states samples"
+        if "makespan_s" in result:
+            makespan = result["makespan_s"]
+            if makespan is None:       # the sequence ended before it started: nothing was timed
+                unmeasured["makespan_s"] = f"the sequence did not start: {result.get('reason') or 'no reason given'}"
+        else:
+            makespan = float(t[-1] - t[0]) if len(t) > 1 else None
+            if makespan is None:
+                unmeasured["makespan_s"] = "no sequence result and fewer than two /joint_states samples"
         if lb is None:
             unmeasured["lower_bound_s"] = "no motion segment recorded (no active_groups with a motion group)"
         comp = {"p50": (ctl or {}).get("compute_p50_ms"), "p99": (ctl or {}).get("compute_p99_ms"),
