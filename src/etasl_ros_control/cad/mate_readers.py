@@ -583,24 +583,23 @@ def _build(path: str, raws: list[_Raw], dims: Any, flags: Any, dir_line: int | N
     return asm
 
 
-def read_calc(path: str | Path, side: str | Path | None = None) -> Assembly:
-    """Read a thesis exporter ``<asm>_calc.txt`` (mm) with its optional side file."""
+def _read_exporter(parse, path: str | Path, side: str | Path | None) -> Assembly:
     path = str(path)
     try:
-        raws, dims, flags, dl = _parse_calc(path)
+        raws, dims, flags, dl = parse(path)
     except OSError as e:
         raise CadImportError(path, None, f"cannot read: {e}") from e
     return _build(path, raws, dims, flags, dl, side)
+
+
+def read_calc(path: str | Path, side: str | Path | None = None) -> Assembly:
+    """Read a thesis exporter ``<asm>_calc.txt`` (mm) with its optional side file."""
+    return _read_exporter(_parse_calc, path, side)
 
 
 def read_read(path: str | Path, side: str | Path | None = None) -> Assembly:
     """Read a thesis exporter ``<asm>_read.txt`` (labelled, mm) with its optional side file."""
-    path = str(path)
-    try:
-        raws, dims, flags, dl = _parse_read(path)
-    except OSError as e:
-        raise CadImportError(path, None, f"cannot read: {e}") from e
-    return _build(path, raws, dims, flags, dl, side)
+    return _read_exporter(_parse_read, path, side)
 
 
 def read_mates(path: str | Path, side: str | Path | None = None) -> Assembly:
