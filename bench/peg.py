@@ -23,7 +23,9 @@ makespan_max_s, lb_ratio_max, lateral_error_max_mm and depth_error_max_mm (noise
 headline figure the sum over the runs that measured it and ``<figure>_runs_without`` (runs
 where it was null: nothing null is read as 0), ``sources``, and (launch) steal_pct_max/mean:
 the share of CPU time the hypervisor took from this VM during each run (/proc/stat), to read
-the timing figures by.
+the timing figures by; ``per_run`` (late commands and steal, all CPUs and per CPU, run by run)
+and ``late_commands_vs_steal`` (the late commands of the runs above and at or below the median
+steal): a late command the host caused comes with steal.
 
 Usage: .venv/bin/python bench/peg.py [--harness offline|launch] [--seeds 10] [--sets loose,d9,h6]
 """
@@ -38,14 +40,26 @@ sys.path.insert(0, os.path.join(ROOT, "src"))
 
 
 
-def _cpu_jiffies() -> tuple[int, int]:
-    """(steal, total) jiffies of all CPUs from /proc/stat (0, 0 where there is none)."""
+def _cpu_jiffies() -> dict[str, tuple[int, int]]:
+    """(steal, total) jiffies per /proc/stat line: ``cpu`` (all CPUs), ``cpu0``, ``cpu1``, ... ({} where none)."""
+    out = {}
     try:
         with open("/proc/stat") as fh:
-            f = [int(x) for x in fh.readline().split()[1:]]
+            for line in fh:
+                if not line.startswith("cpu"):
+                    break
+                name, *vals = line.split()
+                f = [int(x) for x in vals]
+                out[name] = ((f[7] if len(f) > 7 else 0), sum(f[:8]))
     except (OSError, ValueError):
-        return 0, 0
-    return (f[7] if len(f) > 7 else 0), sum(f[:8])
+        return {}
+    return out
+
+
+def _steal_pct(before: dict, after: dict) -> dict[str, float]:
+    """Steal between two :func:`_cpu_jiffies` readings, % of each line's CPU time."""
+    return {k: 100.0 * (after[k][0] - before[k][0]) / (after[k][1] - before[k][1])
+            for k in before if k in after and after[k][1] > before[k][1]}
 
 
 def _offline_runs(sets, seeds):
@@ -79,11 +93,11 @@ def _launch_runs(sets, seeds, hardware):
                         f"noise:={str(noise).lower()}", "exit_on_done:=true", "rt_priority:=30",
                         f"report_dir:={tmp}/results", f"gripper_port:={free_port()}",
                         f"netft_port:={free_port(socket.SOCK_DGRAM)}", f"rsi_port:={free_port(socket.SOCK_DGRAM)}"]
-                st0, tot0 = _cpu_jiffies()
+                j0 = _cpu_jiffies()
                 run_launch("smach_peg.launch", args, port, isolated_ros_env(port, f"{tmp}/ros"), timeout_s=240)
-                st1, tot1 = _cpu_jiffies()
-                # time the hypervisor did not run this VM's CPUs while it wanted them, % of all CPU time
-                steal = 100.0 * (st1 - st0) / (tot1 - tot0) if tot1 > tot0 else None
+                # time the hypervisor did not run this VM's CPUs while they wanted to run, % of CPU time;
+                # per CPU too: the control loop is pinned to one, a steal there is what makes it late
+                steal = _steal_pct(j0, _cpu_jiffies())
                 reports = sorted(Path(tmp, "results").glob("*/report.json"))
                 rep = json.loads(reports[-1].read_text()) if reports else None
             if rep is not None:
@@ -91,7 +105,8 @@ def _launch_runs(sets, seeds, hardware):
                 keep = Path(ROOT, "results", "bench-peg-runs")
                 keep.mkdir(parents=True, exist_ok=True)
                 (keep / f"{peg_set}-seed{seed}-noise-{'on' if noise else 'off'}.json").write_text(json.dumps(rep))
-                rep["steal_pct"] = steal
+                rep["steal_pct"] = steal.get("cpu")
+                rep["steal_pct_by_cpu"] = {k: v for k, v in steal.items() if k != "cpu"}
             yield peg_set, seed, noise, rep
 
 
@@ -138,7 +153,7 @@ def main() -> None:
         results = _launch_runs(sets, a.seeds, a.hardware)
         harness = f"launch ({a.hardware})"
     runs, ok, no_report, invalid = 0, 0, 0, 0
-    reps = []
+    reps, names = [], []
     lat_off, dep_off = [], []
     sources_seen: dict[str, set] = {}
     t0 = time.perf_counter()
@@ -150,6 +165,7 @@ def main() -> None:
             print(f"{name}: FAIL no report (counted as a failed run)", flush=True)
             continue
         reps.append(rep)
+        names.append(" ".join(name.split()))
         pegs = rep.get("pegs", [])
         problems = validate_report(rep)
         invalid += bool(problems)
@@ -167,7 +183,9 @@ def main() -> None:
               f"makespan {_fmt(rep.get('makespan_s'), '.2f')} s lb {_fmt(rep.get('lower_bound_s'), '.2f')} s "
               f"ratio {_fmt(rep.get('lb_ratio'), '.3f')} retries {sum(p.get('retries') or 0 for p in pegs)} "
               f"lateral max {_fmt(_max(lats), '.4f')} mm depth max {_fmt(_max(deps), '.4f')} mm "
-              + (f"steal {_fmt(rep.get('steal_pct'), '.0f')} % " if "steal_pct" in rep else "")
+              + (f"steal {_fmt(rep.get('steal_pct'), '.3f')} % (per CPU "
+                 f"{' '.join(f'{v:.3f}' for v in rep.get('steal_pct_by_cpu', {}).values())}) "
+                 if "steal_pct" in rep else "")
               + rep.get("reason", ""), flush=True)
         src = rep.get("sources") or {}
         na = rep.get("not_applicable") or {}
@@ -191,6 +209,17 @@ def main() -> None:
     # VM steal per run [%]: timing figures (makespan, late replies) degrade with it
     out["steal_pct_max"] = max(steals) if steals else None
     out["steal_pct_mean"] = sum(steals) / len(steals) if steals else None
+    # late commands against steal, run by run: is a late command the host's or the stack's?
+    out["per_run"] = [{"run": n, "late_commands": r.get("late_commands"), "steal_pct": r.get("steal_pct"),
+                       "steal_pct_by_cpu": r.get("steal_pct_by_cpu")} for n, r in zip(names, reps) if "steal_pct" in r]
+    if steals:
+        cut = sorted(steals)[len(steals) // 2]
+        hi = [r for r in reps if isinstance(r.get("steal_pct"), (int, float)) and r["steal_pct"] > cut]
+        lo = [r for r in reps if isinstance(r.get("steal_pct"), (int, float)) and r["steal_pct"] <= cut]
+        out["late_commands_vs_steal"] = {
+            "median_steal_pct": cut,
+            "above_median": {"runs": len(hi), "late_commands": _sum([r.get("late_commands") for r in hi])[0]},
+            "at_or_below_median": {"runs": len(lo), "late_commands": _sum([r.get("late_commands") for r in lo])[0]}}
     os.makedirs(os.path.join(ROOT, "results"), exist_ok=True)
     with open(os.path.join(ROOT, "results", "bench-peg.json"), "w") as fh:
         json.dump(out, fh, indent=1)
