@@ -211,7 +211,10 @@ def main() -> None:
     out["steal_pct_mean"] = sum(steals) / len(steals) if steals else None
     # late commands against steal, run by run: is a late command the host's or the stack's?
     out["per_run"] = [{"run": n, "late_commands": r.get("late_commands"), "steal_pct": r.get("steal_pct"),
-                       "steal_pct_by_cpu": r.get("steal_pct_by_cpu")} for n, r in zip(names, reps) if "steal_pct" in r]
+                       "steal_pct_by_cpu": r.get("steal_pct_by_cpu"), "limit_violations": r.get("limit_violations"),
+                       "limit_violations_log": r.get("limit_violations_log"),
+                       "late_event_times_s": [round(e[0], 3) for e in r.get("rsi_late_events") or []]}
+                      for n, r in zip(names, reps) if "steal_pct" in r]
     if steals:
         cut = sorted(steals)[len(steals) // 2]
         hi = [r for r in reps if isinstance(r.get("steal_pct"), (int, float)) and r["steal_pct"] > cut]

@@ -182,6 +182,9 @@ def test_host_check_counts_positions_and_every_sample_pair():
     qd[3, 0] = 0.3                                           # 0.22 rad/s over 3 cycles: 18 rad/s^2
     r = count_limit_violations(t, q, qd, **LIM, tol=0.02, period=0.004)
     assert r["by_kind"]["acceleration"] == 2                 # into the late sample, and out of it
+    # the log names each exceedance's sample pair: time, joint, |acc| / limit, cycles spanned, stamp gap
+    assert [[e[0], e[1], e[3]] for e in r["log"]] == [[0.020, 0, 3], [0.024, 0, 1]]
+    assert r["log"][0][2] == pytest.approx(0.22 / 0.012 / 10.0) and r["log"][0][4] == pytest.approx(12.0)
     assert count_limit_violations(t[:1], q[:1], np.array([[0.6, 0.0]]), **LIM)["by_kind"]["velocity"] == 1
     assert count_limit_violations(np.zeros(0), None, np.zeros((0, 2)), **LIM) is None
 

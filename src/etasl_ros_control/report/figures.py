@@ -78,6 +78,7 @@ def headline_figures(harness: str, ctl: Optional[Mapping[str, Any]], ctl_error: 
     if host_limits is not None:
         fig["limit_violations_by_kind"] = dict(host_limits.get("by_kind", {}))
         fig["limit_violations_by_joint"] = list(host_limits.get("by_joint", []))
+        fig["limit_violations_log"] = list(host_limits.get("log", []))
 
     # robot side
     if harness == "rsi_robot":

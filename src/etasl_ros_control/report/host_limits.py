@@ -19,6 +19,7 @@ import numpy as np
 __all__ = ["count_limit_violations"]
 
 KINDS = ("position", "velocity", "acceleration")
+LOG_LEN = 20        # acceleration exceedances kept with their sample pair
 
 
 def count_limit_violations(t: np.ndarray, q: Optional[np.ndarray], qd: np.ndarray, qmin: np.ndarray,
@@ -36,8 +37,10 @@ def count_limit_violations(t: np.ndarray, q: Optional[np.ndarray], qd: np.ndarra
         position_tol: absolute slack of the position check [rad].
 
     Returns:
-        ``{"total", "by_kind": {position, velocity, acceleration}, "by_joint": [...]}``,
-        or None without samples (nothing was measured).
+        ``{"total", "by_kind": {position, velocity, acceleration}, "by_joint": [...], "log": [...]}``,
+        or None without samples (nothing was measured). ``log``: the first
+        :data:`LOG_LEN` acceleration exceedances as ``[t [s], joint, |acc| / limit,
+        cycles spanned, stamp difference [ms]]``, to tell a real one from a stamp artefact.
     """
     t = np.asarray(t, dtype=float)
     if len(t) == 0 or qd is None or len(qd) == 0:
@@ -45,6 +48,7 @@ def count_limit_violations(t: np.ndarray, q: Optional[np.ndarray], qd: np.ndarra
     qd = np.asarray(qd, dtype=float)
     nj = qd.shape[1]
     counts = np.zeros((3, nj), dtype=np.int64)
+    log: list = []
     if q is not None and len(q):
         q = np.asarray(q, dtype=float)
         counts[0] = np.count_nonzero((q < qmin - position_tol) | (q > qmax + position_tol), axis=0)
@@ -56,6 +60,12 @@ def count_limit_violations(t: np.ndarray, q: Optional[np.ndarray], qd: np.ndarra
         else:
             dt = np.maximum(dt, 1e-9)
         acc = np.diff(qd, axis=0) / dt[:, None]
-        counts[2] = np.count_nonzero(np.abs(acc) > amax * (1 + tol), axis=0)
+        over = np.abs(acc) > amax * (1 + tol)
+        counts[2] = np.count_nonzero(over, axis=0)
+        for i, j in zip(*np.nonzero(over)):
+            if len(log) >= LOG_LEN:
+                break
+            log.append([float(t[i + 1]), int(j), float(abs(acc[i, j]) / amax[j]),
+                        int(round(dt[i] / period)) if period > 0 else 1, float((t[i + 1] - t[i]) * 1e3)])
     return {"total": int(counts.sum()), "by_kind": {k: int(counts[i].sum()) for i, k in enumerate(KINDS)},
-            "by_joint": [int(x) for x in counts.sum(axis=0)]}
+            "by_joint": [int(x) for x in counts.sum(axis=0)], "log": log}
