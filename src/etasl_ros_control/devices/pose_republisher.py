@@ -33,8 +33,8 @@ from typing import Callable, Optional, Sequence
 
 import numpy as np
 
-__all__ = ["PoseFilter", "PoseRepublisher", "MarkerSpec", "PartSpec", "quat_to_matrix", "matrix_to_quat", "pose_to_matrix",
-           "default_parts", "REASONS"]
+__all__ = ["PoseFilter", "PoseRepublisher", "MarkerSpec", "PartSpec", "quat_to_matrix", "matrix_to_quat",
+           "pose_to_matrix", "default_parts", "REASONS"]
 
 from ..rotations import matrix_to_quat, quat_to_matrix  # noqa: E402  (re-exported)
 
@@ -201,8 +201,8 @@ class PoseRepublisher:
         max_age, max_jump, max_jump_angle, max_consecutive: :class:`PoseFilter` settings.
     """
 
-    def __init__(self, parts: Sequence[PartSpec], target_frame: str = "base_link", max_age: float = 1.0, max_jump: float = 0.05,
-                 max_jump_angle: float = 0.35, max_consecutive: int = 25):
+    def __init__(self, parts: Sequence[PartSpec], target_frame: str = "base_link", max_age: float = 1.0,
+                 max_jump: float = 0.05, max_jump_angle: float = 0.35, max_consecutive: int = 25):
         self.parts = list(parts)
         self.target_frame = target_frame
         self.filters = {p.name: PoseFilter(max_age, max_jump, max_jump_angle, max_consecutive) for p in self.parts}

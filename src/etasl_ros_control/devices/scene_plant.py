@@ -128,6 +128,7 @@ class ScenePlant:
 
     @property
     def camera_faults(self) -> list[CameraFault]:
+        """The camera faults applied from the next scan on."""
         return self.sim.camera_faults
 
     def part_names(self) -> list[str]:
@@ -147,8 +148,9 @@ class ScenePlant:
         A sample without the six arm joints is another publisher's (the fingers) and
         ignored without counting; one with a NaN or a missing position is bad.
         """
+        names = list(names)
         try:
-            idx = [list(names).index(n) for n in ARM_JOINTS]
+            idx = [names.index(n) for n in ARM_JOINTS]
         except ValueError:
             return False
         with self._lock:

@@ -119,8 +119,11 @@ def main() -> None:
             arr.markers.append(m)
         return arr
 
-    def publish_state() -> None:
+    def publish_status() -> None:
         pub_status.publish(String(json.dumps(rep.status())))
+
+    def publish_state() -> None:
+        publish_status()
         pub_markers.publish(markers())
 
     def on_pose(msg: PoseStamped, part: PartSpec) -> None:
@@ -138,13 +141,13 @@ def main() -> None:
 
     def on_reset(_req) -> TriggerResponse:
         rep.reset()
-        pub_status.publish(String(json.dumps(rep.status())))
+        publish_status()
         return TriggerResponse(success=True, message="reset: last good poses and errors cleared")
 
     subs = [rospy.Subscriber(p.input_topic, PoseStamped, on_pose, callback_args=p, queue_size=10) for p in parts]
     subs.append(rospy.Subscriber("~active_group", String, on_active, queue_size=1))
     rospy.Service("~reset", Trigger, on_reset)
-    pub_status.publish(String(json.dumps(rep.status())))
+    publish_status()
 
     if rate_hz > 0:
         def tick(_evt) -> None:
