@@ -241,6 +241,28 @@ def test_gripper_simulator_object_from_scene_topic(roscore, procs):
     assert out[1]["gPO"] == 200
 
 
+def test_gripper_simulator_status_follows_every_change_not_only_its_rate(roscore, procs):
+    """~status is published on each change of the gripper's state (a world fed by it learns of a grasp
+    as soon as the host's driver does), whatever ~status_rate: here one periodic message per 20 s."""
+    port = free_port()
+    procs.append(Proc([SCRIPTS / "robotiq_2f_simulator", "__name:=gripper_sim", "--port", str(port),
+                       "--activation-time", "0.05", "--travel-time-fast", "0.1", "_status_rate:=0.05"],
+                      roscore.env, ready=True))
+    procs.append(Proc([SCRIPTS / "robotiq_2f_driver", "__name:=gripper", f"_port:={port}", "_rate:=50"],
+                      roscore.env))
+    status = ["/gripper_sim/status", IN_T]
+    out = probe(roscore.env, [
+        {"publish": ["/gripper_sim/object_position", "std_msgs/Float64", {"data": 200.0}]},
+        {**cmd(), "until": [IN, IN_T, "m.gSTA == 3"]},
+        {"until": [*status, "m.gSTA == 3"], "timeout": 10.0},     # latched: the state at connection
+        {**cmd(rGTO=1, rPR=255), "until": [IN, IN_T, "m.gOBJ == 2"]},
+        {"until": [*status, "m.gOBJ == 2 and m.gPR == 255"], "timeout": 2.0},
+        {**cmd(rGTO=1, rPR=0), "until": [IN, IN_T, "m.gPR == 0"]},
+        {"until": [*status, "m.gPR == 0"], "timeout": 2.0},
+    ])
+    assert out[3]["gPO"] == 200 and out[5]["gPR"] == 0
+
+
 def test_gripper_driver_rtu_through_simulator_null_modem(roscore, procs):
     """RTU transport end to end: the simulator makes a pty null-modem and prints the client end."""
     sim = Proc([SCRIPTS / "robotiq_2f_simulator", *GRIPPER_SIM, "--transport", "rtu",

@@ -85,12 +85,6 @@ class _World:
 
 @pytest.mark.timeout(420)
 @pytest.mark.parametrize("scan_source", ["camera", "fixed"])
-# Known regression of the 2026-12-22 merge (closing note): on the connected path one or two pegs per run end
-# 2-2.6 mm off the depth target about every second run (the world and run_report both say so: the report's
-# judged outcome is "aborted"); not the task file (main's task fails the same), not rt_priority. Bisect:
-# h22-link's RSI I/O child, h26-arch's loop limits, h24-physics's scene changes. Remove this mark with the fix.
-@pytest.mark.xfail(reason="connected path: pegs off the depth target in about every second run (see the comment)",
-                   strict=False)
 def test_connected_path_with_every_device_outside_the_launch_inserts_five_pegs(tmp_path, scan_source):
     master = RosMaster(tmp_path)
     world = launch = robot = None

@@ -19,8 +19,9 @@ With ROS, the scene can move an object between the fingers:
       position at which an object is touched; NaN or < 0 means no object.
     - ``~mute`` (std_msgs/Bool): True stops answering Modbus requests.
     - out ``~status`` (etasl_ros_control/Robotiq2FGripper_robot_input, at ``~status_rate`` Hz,
-      default 20, 0 = off): the gripper's own state (fingers, object), what a simulated world
-      outside the host's launch needs (the host sees it only through its driver).
+      default 20, 0 = off, and within 5 ms of every change of gACT/gSTA/gPR/gOBJ/gFLT): the gripper's
+      own state (fingers, object), what a simulated world outside the host's launch needs (the host
+      sees it only through its driver).
 """
 from __future__ import annotations
 
@@ -55,21 +56,31 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+STATUS_CHANGE_POLL_S = 0.005   # [s] how often the status is checked for a change of the gripper's state
+
+
 def _publish_status(model: GripperModel, rate_hz: float) -> None:
-    """``~status`` at ``rate_hz``: the model's registers as a Robotiq2FGripper_robot_input."""
+    """``~status`` at ``rate_hz`` and within ``STATUS_CHANGE_POLL_S`` of every change of gACT, gSTA, gPR,
+    gOBJ or gFLT: a world fed by this topic must learn of a grasp or a release no later than the host's
+    driver (which polls at up to 100 Hz and moves the robot on it); at 20 Hz alone it learnt up to 50 ms
+    later and attached the peg to a tool already lifting."""
     import dataclasses
+    import time
 
     import rospy
 
     from etasl_ros_control.msg import Robotiq2FGripper_robot_input
-    pub = rospy.Publisher("~status", Robotiq2FGripper_robot_input, queue_size=5)
-    r = rospy.Rate(rate_hz)
+    pub = rospy.Publisher("~status", Robotiq2FGripper_robot_input, queue_size=5, latch=True)  # a late world gets the state
+    period_s = 1.0 / rate_hz
+    last_key, last_pub = None, -math.inf
     while not rospy.is_shutdown():
-        pub.publish(Robotiq2FGripper_robot_input(**dataclasses.asdict(model.status())))
-        try:
-            r.sleep()
-        except rospy.ROSInterruptException:
-            return
+        st = model.status()
+        key = (st.gACT, st.gSTA, st.gPR, st.gOBJ, st.gFLT)
+        now = time.monotonic()
+        if key != last_key or now - last_pub >= period_s:
+            pub.publish(Robotiq2FGripper_robot_input(**dataclasses.asdict(st)))
+            last_key, last_pub = key, now
+        time.sleep(min(STATUS_CHANGE_POLL_S, period_s))
 
 
 def main(argv: Optional[list] = None) -> None:
