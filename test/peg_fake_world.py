@@ -13,7 +13,8 @@ camera_stream_hz (the camera streams poses by itself at this rate, as a real pip
 no_scan_service (no /scene_simulator/scan); robot_after (s: the control node's ~hardware_state
 says "waiting for robot: ..." that long, then "running"; null: never; default 0: running at once);
 controller_after (s: the controller's activate_cmd comes that late) with compiling (meanwhile the
-control node says "compiling task ..." on rosout).
+control node says "compiling task ..." on rosout) or compiling_param (it only sets its ~compiling
+parameter, once, before the sequence starts: no rosout line to catch).
 The output also lists scan_calls and the averaged poses the machine published (``averaged``:
 part -> [frame, x, y, z]).
 """
@@ -99,6 +100,8 @@ def controller_loads():
     from rosgraph_msgs.msg import Log
     pub = rospy.Publisher("/rosout_agg", Log, queue_size=10)
     t_end = time.monotonic() + float(opt.get("controller_after", 0.0))
+    if opt.get("compiling_param"):
+        rospy.set_param("/etasl_control_node/compiling", "compiling task peg_in_hole.py (first run; cached afterwards)")
     while opt.get("compiling") and time.monotonic() < t_end:
         pub.publish(Log(level=Log.WARN, name="/etasl_control_node",
                         msg="compiling task peg_in_hole.py (first run; cached afterwards in /tmp/x)"))
@@ -107,6 +110,8 @@ def controller_loads():
     rospy.Service(C + "/activate_cmd", Command, on_cmd)
     if opt.get("compiling"):
         pub.publish(Log(level=Log.WARN, name="/etasl_control_node", msg="compiled task peg_in_hole.py in 3.0 s"))
+    if opt.get("compiling_param"):
+        rospy.set_param("/etasl_control_node/compiling", "")
 
 
 if opt.get("controller_after"):

@@ -153,3 +153,45 @@ def test_record_makes_the_report_dir_records_tf_static_and_the_report_names_the_
         topics = b.get_type_and_topic_info().topics
     assert "/tf_static" in topics and topics["/tf_static"].message_count >= 1, sorted(topics)
     assert topics["/joint_states"].message_count > 100
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(300)
+def test_ctrl_c_mid_run_ends_without_error_traceback_or_red_banner(tmp_path):
+    """Ctrl-C (SIGINT to the terminal's process group) while peg 2 is on its way: the console and every
+    node's log end without an ERROR, a traceback or roslaunch's red "process has died" banner; the
+    sequence says it was preempted."""
+    import signal
+    port = free_port()
+    env = isolated_ros_env(port, str(tmp_path / "ros"))
+    out_path = tmp_path / "console.out"
+    with open(out_path, "w") as out:
+        p = subprocess.Popen(["roslaunch", "-p", str(port), "etasl_ros_control", "smach_peg.launch", "sim:=true",
+                              f"report_dir:={tmp_path / 'results'}", f"gripper_port:={free_port()}",
+                              f"netft_port:={free_port(socket.SOCK_DGRAM)}",
+                              f"rsi_port:={free_port(socket.SOCK_DGRAM)}"],
+                             env=env, stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 200
+        while "peg 1 placed" not in out_path.read_text():
+            assert p.poll() is None and time.monotonic() < deadline, out_path.read_text()[-3000:]
+            time.sleep(0.2)
+        os.killpg(p.pid, signal.SIGINT)
+        p.wait(60)
+    finally:
+        stop_process_group(p, 20.0)
+    console = out_path.read_text()
+    bad = [ln for ln in console.splitlines() if "ERROR" in ln or "Traceback" in ln or "process has died" in ln
+           or "\x1b[31m" in ln]
+    assert not bad, "\n".join(bad[:20])
+    assert "preempted" in console, console[-3000:]
+    # what the nodes said on /rosout (rosout.log: every node's rospy.log* lines), and no node's log ends in a
+    # traceback (the master's own log is rosmaster's business: it reports nodes gone mid-notification)
+    rosout = list((tmp_path / "ros" / "log").rglob("rosout.log"))
+    assert rosout, list((tmp_path / "ros" / "log").rglob("*"))
+    said = rosout[0].read_text(errors="replace").splitlines()
+    assert not [ln for ln in said if " ERROR " in ln or " FATAL " in ln], [ln for ln in said if "ERROR" in ln][:10]
+    assert any("WARN /peg_sequence" in ln for ln in said), said[-10:]
+    tracebacks = [f.name for f in (tmp_path / "ros" / "log").rglob("*.log")
+                  if f.name != "master.log" and "Traceback" in f.read_text(errors="replace")]
+    assert not tracebacks, tracebacks

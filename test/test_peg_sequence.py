@@ -190,6 +190,10 @@ def test_the_controller_wait_covers_a_first_start_compiling_the_task(roscore):
     # task, the sequence waits on (~compile_timeout) and then runs to the end
     r = run_case(roscore.env, {"controller_after": 4.0, "compiling": True}, "_wait_timeout:=1.0", "_n_pegs:=1")
     assert r["result"].get("outcome") == "succeeded", r
+    # the compile said only by the control node's ~compiling parameter, set before the sequence waits
+    # (its rosout line went out before the sequence subscribed): the wait covers it too
+    r = run_case(roscore.env, {"controller_after": 4.0, "compiling_param": True}, "_wait_timeout:=1.0", "_n_pegs:=1")
+    assert r["result"].get("outcome") == "succeeded", r
     # without a compile nothing excuses the late controller
     r = run_case(roscore.env, {"controller_after": 4.0}, "_wait_timeout:=1.0", "_n_pegs:=1")
     assert r.get("result", {}).get("outcome") == "aborted", r

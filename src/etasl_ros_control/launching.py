@@ -46,6 +46,13 @@ def free_port(kind: int = socket.SOCK_STREAM) -> int:
     raise EtaslError(f"no free {'UDP' if kind == socket.SOCK_DGRAM else 'TCP'} port in {lo}-{hi - 1}")
 
 
+def ros_shutting_down() -> bool:
+    """rospy's shutdown has begun: its hooks (which close the node's topics) run before ``rospy.is_shutdown()``
+    turns true, so a timer publishing then gets "publish() to a closed topic", which is no fault."""
+    import rospy.core
+    return bool(rospy.core.is_shutdown_requested())
+
+
 def strip_ros_args(argv: Sequence[str]) -> list[str]:
     """``argv`` without ROS remappings and private parameters (``name:=value``, ``__name:=...``, ``_param:=...``):
     the one argument stripping of every node (what ``rospy.myargv`` does, without importing rospy)."""

@@ -13,7 +13,10 @@ import logging
 import logging.handlers
 import queue
 
-__all__ = ["forward_to_rosout"]
+__all__ = ["forward_to_rosout", "CompileStateParam", "COMPILE_STARTED", "COMPILE_ENDED"]
+
+COMPILE_STARTED = ("compiling task ",)                                  # qp/codegen's messages
+COMPILE_ENDED = ("compiled task ", "C compilation of the task failed")
 
 
 class _RospyHandler(logging.Handler):
@@ -46,3 +49,27 @@ def forward_to_rosout(level: int = logging.WARNING, logger: str = "etasl_ros_con
     listener = logging.handlers.QueueListener(q, _RospyHandler(), respect_handler_level=False)
     listener.start()
     return listener
+
+
+class CompileStateParam(logging.Handler):
+    """The task compile's state as the node's private parameter ``~compiling`` (the ``compiling task ...``
+    message while gcc runs, '' otherwise): a parameter, unlike the rosout line, is still there for a peg
+    sequence that starts waiting after the line went out.
+
+    Runs in the thread that compiles (the controller's load, never the real-time loop).
+    """
+
+    def __init__(self, param: str = "~compiling"):
+        super().__init__(logging.WARNING)
+        self.param = param
+
+    def emit(self, record: logging.LogRecord) -> None:
+        import rospy
+        msg = record.getMessage()
+        try:
+            if msg.startswith(COMPILE_STARTED):
+                rospy.set_param(self.param, msg)
+            elif msg.startswith(COMPILE_ENDED):
+                rospy.set_param(self.param, "")
+        except Exception:  # noqa: BLE001 - a master that went away must not fail the compile
+            pass

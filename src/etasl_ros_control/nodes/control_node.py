@@ -69,6 +69,7 @@ from __future__ import annotations
 import gc
 import json
 import os
+import logging
 import sys
 import threading
 import time as _time
@@ -449,6 +450,9 @@ def main() -> None:
     rospy.init_node("etasl_control_node", disable_signals=False)
     from ..control.rosout_logging import forward_to_rosout
     forward_to_rosout()     # the package's log records (controllers, manager, loop via the outbox) on rosout and the console
+    from ..control.rosout_logging import CompileStateParam
+    rospy.set_param("~compiling", "")
+    logging.getLogger("etasl_ros_control.qp.codegen").addHandler(CompileStateParam())   # ~compiling for the sequence
     try:
         node = ControlNode()
     except EtaslError as e:

@@ -16,8 +16,9 @@
     for a gripper status without communication fault (``Robotiq2FGripperRobotInput``),
     ``~exit_on_done`` (bool, false): shut the node down after the result.
     ``~compile_timeout`` (float, s wall, 600): while the control node says ``compiling task ...``
-    (rosout; a first start compiles the task, later ones load it from the cache) the wait for
-    the controller is extended to this.
+    (its ``~compiling`` parameter, under ``~control_node`` (str, ``/etasl_control_node``), or its rosout
+    line; a first start compiles the task, later ones load it from the cache) the wait for the
+    controller is extended to this.
     ``~scene_state_topic`` (str, ''; ``smach_peg.launch`` sets ``/scene_simulator/state`` with simulated
     devices; '' = no judge, a real cell): the world's judge. Every grasp (``JUDGE_GRASP_i``) and insertion (``JUDGE_INSERT_i``) must show in its
     per-peg state within ``~judge_timeout`` (float, s wall, 3); a scene whose status is
@@ -85,19 +86,36 @@ def _config():
 
 
 class CompileWatch:
-    """The control node's ``compiling task ...`` on rosout: the controller wait covers the compile."""
+    """The control node's compile state: its ``~compiling`` parameter (set while gcc runs, so a sequence that
+    starts late still sees it) and its ``compiling task ...`` line on rosout; the controller wait covers it.
 
-    def __init__(self):
+    Args:
+        param: the control node's parameter (``<control node>/compiling``).
+    """
+
+    def __init__(self, param: str = "/etasl_control_node/compiling"):
         import rospy
         from rosgraph_msgs.msg import Log
-        self.compiling = ""
+        self.param = param
+        self._said = ""
         self._sub = rospy.Subscriber("/rosout_agg", Log, self._cb, queue_size=50)
 
+    @property
+    def compiling(self) -> str:
+        """The compile message while a compile runs, else ''."""
+        import rospy
+        try:
+            p = rospy.get_param(self.param, "")
+        except Exception:  # noqa: BLE001 - no master answer: the rosout line alone
+            p = ""
+        return (p if isinstance(p, str) else "") or self._said
+
     def _cb(self, m) -> None:
-        if m.msg.startswith("compiling task "):
-            self.compiling = m.msg
-        elif m.msg.startswith("compiled task ") or m.msg.startswith("C compilation of the task failed"):
-            self.compiling = ""
+        from ..control.rosout_logging import COMPILE_ENDED, COMPILE_STARTED
+        if m.msg.startswith(COMPILE_STARTED):
+            self._said = m.msg
+        elif m.msg.startswith(COMPILE_ENDED):
+            self._said = ""
 
     def close(self) -> None:
         self._sub.unregister()
@@ -106,7 +124,7 @@ class CompileWatch:
 def wait_for_controller(cfg, listener, wait_s: float, compile_s: float) -> str:
     """Wait for ``activate_cmd``: ``wait_s`` [s wall], ``compile_s`` while the task compiles; '' or why not."""
     import rospy
-    watch = CompileWatch()
+    watch = CompileWatch(rospy.get_param("~control_node", "/etasl_control_node").rstrip("/") + "/compiling")
     try:
         t0 = _wall.monotonic()
         said = ""
@@ -316,8 +334,8 @@ def main() -> None:
         result = _result(sm, outcome, progress, cfg, judge, health, t0, rospy.get_time())
         state_pub.publish(String(result["outcome"].upper()))
         result_pub.publish(String(json.dumps(result)))
-        (rospy.loginfo if result["outcome"] == "succeeded" else rospy.logerr)(
-            "peg_sequence: %s %s", result["outcome"], result["reason"])
+        log = {"succeeded": rospy.loginfo, "preempted": rospy.logwarn}.get(result["outcome"], rospy.logerr)
+        log("peg_sequence: %s %s", result["outcome"], result["reason"])    # preempted: the user stopped it
         if rospy.get_param("~exit_on_done", False):
             rospy.signal_shutdown("sequence done")
 

@@ -40,6 +40,8 @@ from __future__ import annotations
 import json
 from typing import Any
 
+from ..launching import ros_shutting_down
+
 
 def _parts(rospy, layout) -> list:
     from ..devices.pose_republisher import PartSpec, default_parts
@@ -146,7 +148,8 @@ class _Node:
         try:
             self.pub_markers.publish(self.markers())
         except Exception as exc:  # noqa: BLE001 - a callback never raises
-            self.rospy.logerr_throttle(5.0, f"pose_republisher: markers: {exc}")
+            if not ros_shutting_down():       # topics close at shutdown: no fault
+                self.rospy.logerr_throttle(5.0, f"pose_republisher: markers: {exc}")
 
     def on_pose(self, msg, part) -> None:
         from ..devices.pose_republisher import pose_to_matrix
@@ -183,7 +186,8 @@ class _Node:
                 self.outs[part.name].publish(self.to_pose(T))
             self.publish_status()
         except Exception as exc:  # noqa: BLE001 - never raise out of the timer
-            self.rospy.logerr_throttle(5.0, f"pose_republisher: {exc}")
+            if not ros_shutting_down():
+                self.rospy.logerr_throttle(5.0, f"pose_republisher: {exc}")
 
 
 def main() -> None:

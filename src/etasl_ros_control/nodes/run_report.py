@@ -167,7 +167,10 @@ def _writer(rec, harness: str, report_dir: str, latest: str):
             print("\n".join(peg_table(rep)), flush=True)
             print(f"run report: {path}", flush=True)
             problems = validate_report(rep)
-            if problems:
+            if problems and rep.get("sequence_outcome") in (None, "preempted"):
+                # an interrupted run (Ctrl-C, a stop): figures of nodes already gone are unmeasured, as said
+                rospy.logwarn("run_report: interrupted run, the report is incomplete: " + "; ".join(problems))
+            elif problems:
                 rospy.logerr("run_report: the report is not valid: " + "; ".join(problems))
             print(json.dumps(summary_line(rep)), flush=True)
     return write

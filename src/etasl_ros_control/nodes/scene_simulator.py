@@ -53,6 +53,8 @@ from __future__ import annotations
 
 import time
 
+from ..launching import ros_shutting_down
+
 
 def _make_plant():
     """The plant from the node's parameters (layout, FK, seed, faults); (plant, layout)."""
@@ -158,10 +160,19 @@ class SceneNode:
         try:
             self.publish(self.plant.step(time.monotonic()), rospy.Time.now())
         except Exception as exc:  # nothing raises out of the loop
-            if rospy.is_shutdown():
+            if ros_shutting_down():
                 return            # publishers close at shutdown: not a scene fault
             self.plant.fail(f"scene update failed: {exc}")
             rospy.logerr_throttle(5.0, f"scene_simulator: {exc}")
+
+    def scan_tick(self, _evt) -> None:
+        """Periodic scan (``~scan_rate_hz``); publishers close at shutdown, which is no scene fault."""
+        import rospy
+        try:
+            self.publish_scan()
+        except Exception as exc:  # nothing raises out of a timer
+            if not ros_shutting_down():
+                rospy.logerr_throttle(5.0, f"scene_simulator: scan failed: {exc}")
 
     def publish(self, out, now) -> None:
         from sensor_msgs.msg import JointState
@@ -227,5 +238,5 @@ def main() -> None:
     rospy.Service("~reset_scene", Trigger, on_reset_scene)
     rospy.Timer(rospy.Duration(1.0 / rate_hz), node.tick)
     if scan_rate_hz > 0:
-        rospy.Timer(rospy.Duration(1.0 / scan_rate_hz), lambda _e: node.publish_scan())
+        rospy.Timer(rospy.Duration(1.0 / scan_rate_hz), node.scan_tick)
     rospy.spin()
