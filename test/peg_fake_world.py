@@ -13,7 +13,9 @@ camera_stream_hz (the camera streams poses by itself at this rate, as a real pip
 no_scan_service (no /scene_simulator/scan); robot_after (s: the control node's ~hardware_state
 says "waiting for robot: ..." that long, then "running"; null: never; default 0: running at once);
 controller_after (s: the controller's activate_cmd comes that late) with compiling (meanwhile the
-control node says "compiling task ..." on rosout).
+control node says "compiling task ..." on rosout); reregister_after (n: after the n-th activate_cmd
+the controller's service goes away and comes back 0.5 s later, as on a controller reload: a kept
+connection to it is dead).
 The output also lists scan_calls and the averaged poses the machine published (``averaged``:
 part -> [frame, x, y, z]).
 """
@@ -23,6 +25,7 @@ import threading
 import time
 
 import rospy
+from rospy.impl import tcpros_service
 from geometry_msgs.msg import PoseStamped
 from std_msgs.msg import String
 from std_srvs.srv import Trigger, TriggerResponse
@@ -35,6 +38,7 @@ rospy.init_node("fake_world", disable_signals=True)
 C = "/etasl_controller_cmd"
 ev_pub = rospy.Publisher(C + "/e_event", String, queue_size=100)
 commands, lock = [], threading.Lock()
+services: dict = {}     # name -> the rospy.Service serving it (reregister replaces it)
 capped = {int(k): v for k, v in opt.get("capped", {}).items()}
 
 
@@ -87,10 +91,34 @@ def started(g):
 def on_cmd(req):
     with lock:
         commands.append(req.command)
+        if len(commands) == opt.get("reregister_after"):
+            threading.Thread(target=reregister, daemon=True).start()
     for tok in req.command.split():
         if tok.startswith("+"):
             started(tok[1:].replace("global.", ""))
     return CommandResponse(ok=True)
+
+
+def _recording_handle(self, transport, header):
+    """rospy's service connection handler, with the connection kept (reregister closes it)."""
+    connections.append(transport)
+    return _handle(self, transport, header)
+
+
+_handle = tcpros_service.ServiceImpl.handle
+tcpros_service.ServiceImpl.handle = _recording_handle
+connections: list = []
+
+
+def reregister():
+    """As a restarted controller: the activate_cmd service and every connection to it closed (rospy
+    itself keeps serving a persistent connection after shutdown), registered anew 0.5 s later."""
+    time.sleep(0.05)             # the reply to the call that triggered this goes out first
+    services["activate_cmd"].shutdown()
+    for c in connections:
+        c.close()
+    time.sleep(0.5)
+    services["activate_cmd"] = rospy.Service(C + "/activate_cmd", Command, on_cmd)
 
 
 def controller_loads():
@@ -104,7 +132,7 @@ def controller_loads():
                         msg="compiling task peg_in_hole.py (first run; cached afterwards in /tmp/x)"))
         time.sleep(0.3)
     time.sleep(max(0.0, t_end - time.monotonic()))
-    rospy.Service(C + "/activate_cmd", Command, on_cmd)
+    services["activate_cmd"] = rospy.Service(C + "/activate_cmd", Command, on_cmd)
     if opt.get("compiling"):
         pub.publish(Log(level=Log.WARN, name="/etasl_control_node", msg="compiled task peg_in_hole.py in 3.0 s"))
 
@@ -112,7 +140,7 @@ def controller_loads():
 if opt.get("controller_after"):
     threading.Thread(target=controller_loads, daemon=True).start()
 else:
-    rospy.Service(C + "/activate_cmd", Command, on_cmd)
+    services["activate_cmd"] = rospy.Service(C + "/activate_cmd", Command, on_cmd)
 
 # control node: hardware state and list_controllers ---------------------------------
 from etasl_ros_control.msg import ControllerState  # noqa: E402

@@ -100,6 +100,16 @@ def one_peg_run():
     return run.run(), run
 
 
+def test_offline_run_beats_the_stop_and_go_bound_and_stays_above_the_blended_one(one_peg_run):
+    res, run = one_peg_run
+    assert res["succeeded"], res["abort_reason"]
+    assert res["lb_blended_s"] is not None, res["lb_blended_pieces"]
+    assert res["lb_blended_s"] <= res["makespan_s"] < res["lower_bound_s"]
+    kinds = [s["kind"] for s in res["lb_blended_pieces"]["spans"]]
+    assert kinds == ["grasp 1", "contact insert_1"]
+    assert res["limit_violations"] == 0 and res["saturation_events"] == 0
+
+
 def test_blended_switches_keep_the_accelerations_within_the_limits(one_peg_run):
     res, run = one_peg_run
     t, qdot = np.array(run.rec.t), np.array(run.rec.qdot)
@@ -113,6 +123,52 @@ def test_blended_switches_keep_the_accelerations_within_the_limits(one_peg_run):
         win = acc[max(k - 3, 0):k + 3]
         assert np.all(win <= amax * (1 + 1e-6) + 1e-6), (a, win.max(axis=0) / amax)
 
+
+def test_overlapped_gripper_ends_on_the_gripper_status(one_peg_run):
+    res, run = one_peg_run
+    ev = dict((p, t) for t, p in run.rec.events)
+    t_around, t_grasp = ev["fingers_around_1"], ev["-global.pickup_closein_1 +global.hold"]
+    t_close = next(t for t, s in run.states if s == "CLOSE_1")
+    lift = next(t for t, g in run.rec.groups if g == "lift_1")
+    # the close was sent on the fingers_around event, before the robot reached the grasp pose
+    assert t_close == pytest.approx(t_around, abs=DT) and t_close < t_grasp
+    # the lift started after contact: the gripper model's stroke to the peg since the close, not a fixed time
+    d = run.scene.state()["pegs"]["peg_1"]["diameter_m"]
+    from etasl_ros_control.devices.robotiq_sim import contact_counts, nominal_stroke_time_s
+    assert lift >= t_close + nominal_stroke_time_s(0, contact_counts(d)) - DT
+    assert run.scene.state()["pegs"]["peg_1"]["state"] == "inserted"
+    # the release: the retract started with the fingers still opening (gOBJ 0 then 3 at open)
+    t_rel = next(t for t, s in run.states if s == "RELEASE_1")
+    retract = next(t for t, g in run.rec.groups if g.startswith("retract_1"))
+    assert retract - t_rel < nominal_stroke_time_s(contact_counts(d), 0) / 2
+
+
+
+def test_the_fingers_touch_the_peg_after_the_close_in_came_to_rest(one_peg_run):
+    # the grasp is defined by the geometry, not by when the world sees the close: when the fingers reach
+    # the peg (a stroke time after the close) the tip is at the grasp pose and at rest, so a world that
+    # samples the tool a 50 Hz joint_states period (or three) late still attaches the peg where it is
+    res, run = one_peg_run
+    from etasl_ros_control.devices.robotiq_sim import contact_counts, nominal_stroke_time_s
+    t_close = next(t for t, s in run.states if s == "CLOSE_1")
+    d = run.scene.state()["pegs"]["peg_1"]["diameter_m"]
+    t_touch = t_close + nominal_stroke_time_s(0, contact_counts(d))
+    t_grasp = dict((p, t) for t, p in run.rec.events)["-global.pickup_closein_1 +global.hold"]
+    assert t_grasp < t_touch - 0.1
+    t, tip = np.array(run.rec.t), np.array(run.rec.tip)
+    k, k_late = int(np.searchsorted(t, t_touch)), int(np.searchsorted(t, t_touch - 0.06))
+    assert np.linalg.norm(tip[k, :3] - tip[k_late, :3]) < 1e-5      # [m]; the depth tolerance is 1 mm
+
+
+def test_a_close_that_would_touch_a_moving_peg_aborts_naming_it():
+    # the close sent 0.2 m before the grasp pose: the fingers would reach the peg while the tool still moves
+    from etasl_ros_control.solver import SolverConfig
+    tp = {"n_pegs": 1, "close_radius": 0.2, "pickup_height": 0.2}
+    solver, limits = make_solver(tp, DT, SolverConfig(codegen=False))
+    res = OfflinePegRun(OfflineConfig(n_pegs=1, noise=False, seed=3, record=False, task_params=tp),
+                        solver, limits).run()
+    assert not res["succeeded"]
+    assert res["abort_reason"].startswith("the fingers touched peg 1 before the close-in reached the grasp pose")
 
 def test_jittered_host_stamps_are_regularised_to_the_robot_period():
     vmax, amax = np.array([2.0, 1.5]), np.array([8.0, 6.0])

@@ -56,6 +56,13 @@ def test_two_pegs_succeed_and_the_machine_only_activates_around_gripper_actions(
     assert [p["state"] for p in r["result"]["pegs"]] == ["placed", "placed"]
 
 
+def test_a_controller_that_re_registers_its_service_is_reconnected_to(roscore):
+    # after the 2nd activate_cmd the controller's service goes away and comes back (a reload): the
+    # machine's kept connection is dead; the next activation reconnects and the run ends as asked
+    r = run_case(roscore.env, {"reregister_after": 2})
+    assert r["result"].get("outcome") == "succeeded", r
+    assert r["commands"][2] == "-global.hold +global.retract_1", r["commands"]
+
 def test_force_cap_once_retries_twice_aborts(roscore):
     r = run_case(roscore.env, {"capped": {"1": 1}})
     assert r["result"].get("outcome") == "succeeded", r

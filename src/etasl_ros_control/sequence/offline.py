@@ -5,8 +5,26 @@ the engine integrates ``q += qdot * dt`` at 250 Hz through the hardware-side
 velocity saturation (ros_control's VelocityJointSaturationHandle), the scene
 (:class:`~etasl_ros_control.devices.scene_sim.SceneSim`) sees the robot's
 ``peg_tip`` / ``ft_frame`` poses and the gripper state, and feeds the contact
-wrench back to the task's ``netft_data``. Gripper open/close take a fixed
-``gripper_time_s`` (Robotiq 2F-85 full stroke at full speed: 0.57 s).
+wrench back to the task's ``netft_data``. The gripper is the Robotiq 2F model
+(:class:`~etasl_ros_control.devices.robotiq_sim.GripperModel`, the gripper simulator's, on the
+simulated clock; it stops on peg i at its diameter); the scene reads its status as the scene
+simulator does (:func:`~etasl_ros_control.devices.scene_sim.gripper_closed`).
+
+The sequence overlaps as :mod:`.peg` does (docs: README "Cycle time"): the gripper starts closing
+on the task's ``fingers_around_i`` event (the peg between the fingers, during the close-in), the
+lift starts when the status reports the object (gOBJ 2) and the close-in reached the grasp pose;
+the release is sent and the retract starts as soon as the status echoes the opening request (the
+fingers open during the retract and the next pick-up line-up; the next close waits for gOBJ 3 at
+open); the next scan runs while the robot moves (instantaneous here). The fingers touch the peg a
+stroke time after the close (:func:`~etasl_ros_control.devices.robotiq_sim.nominal_stroke_time_s`), well
+after the close-in reached the grasp pose: a status reporting the object before the grasp pose aborts the
+run (the peg's axial place in the fingers would depend on when the world saw the close). The lift then
+waits for the world to hold the peg (``scene.attached``; the MuJoCo world closes its own fingers on that
+status and grasps a few ms later), as ``JUDGE_GRASP_i`` waits for the scene on the launch path.
+
+``overlap=False`` runs the at-rest grasp and release instead (close after the close-in, the fixed
+``gripper_time_s`` per action, the retract after it): the sequence a generated task's ``SEQUENCE`` runs
+(:mod:`etasl_ros_control.cad.sim_run`), to compare tasks like with like.
 
 Time is simulated time [s]; nothing here sleeps. Used to tune the task
 (``bench/peg_offline.py``), by ``bench/peg.py`` and by the tests.
@@ -34,9 +52,14 @@ from ..solver import SolverConfig, TaskSolver
 from ..task import TaskContext
 from ..paths import package_path
 from ..taskfile import load_task_file
-from ..devices.robotiq_sim import contact_counts
+from ..devices.robotiq import GripperCommand, GripperStatus
+from ..devices.robotiq_sim import GripperModel, contact_counts
+from ..devices.scene_sim import gripper_closed
 from .cell_sim import CellRunConfig, CellSim
+from .overlap import RELEASE_CLEAR_COUNTS
+from .cycle_time import blended_bound_of_run, stage_times, time_breakdown
 from .lower_bound import ASSUMPTIONS, gripper_lower_bound, segment_lower_bound
+from .lower_bound_topp import ASSUMPTIONS as LB_BLENDED_ASSUMPTIONS
 
 TASK_FILE = package_path("config", "tasks", "peg_in_hole.py")
 URDF_FILE = KR6_URDF_FILE
@@ -72,6 +95,8 @@ class OfflineConfig(CellRunConfig):
         hole_bias_m: offset [m] (base frame) added to the measured bar position in the
             first ``bias_scans`` scans (a bad camera estimate; fault tests).
         bias_scans: how many scans get ``hole_bias_m``.
+        overlap: the overlapped gripper (module docstring); False: at rest, ``gripper_time_s`` each.
+        grasp_timeout_s: simulated time [s] the world may take to hold the peg after the object status.
     """
 
     speed: float = 1.0
@@ -82,6 +107,8 @@ class OfflineConfig(CellRunConfig):
     stop_at_s: Optional[float] = None
     hole_bias_m: tuple = (0.0, 0.0, 0.0)
     bias_scans: int = 0
+    overlap: bool = True
+    grasp_timeout_s: float = 1.0
 
 
 def make_solver(task_params: dict | None = None, dt: float = 0.004,
@@ -133,6 +160,12 @@ class OfflinePegRun:
         self._scans = -1
         self._tip_p: Optional[np.ndarray] = None
         self.contacts, self.search_time, self.search_path = 0, 0.0, 0.0    # per peg (force-guided search)
+        self._peg = 1
+        self.grip = GripperModel(activation_time_s=0.0, clock=lambda: self.cell.t, object_at=self._object_at)
+        self.grip.apply(GripperCommand(rACT=1, rGTO=1, rPR=0, rSP=255, rFR=100))
+        self.status: GripperStatus = self.grip.status()
+        self.states: list[tuple[float, str]] = []
+        self._tq: list[tuple[float, np.ndarray]] = []
         # a reused solver: every group off, defaults back
         ok, _ = self.solver.activate_cmd("-pickup* -lift* -insert* -retract* -home -hold")
         self.solver.stats["group_switches"] = 0
@@ -157,10 +190,19 @@ class OfflinePegRun:
                 i = int(name.split("_")[1])
                 self.solver.set_input(f"peg{i}_frame", T)
 
+    def _object_at(self) -> Optional[float]:
+        """Finger position [counts] at which the fingers touch peg ``self._peg`` (the scene's diameter)."""
+        d = self.scene.state()["pegs"].get(f"peg_{self._peg}", {}).get("diameter_m")
+        return contact_counts(float(d)) if d else None
+
     def _step(self) -> None:
         s, cell = self.solver, self.cell
+        if self.cfg.overlap:      # at rest, _gripper sets cell.closed for the fixed stroke time
+            st = self.status = self.grip.status()
+            cell.closed = gripper_closed(st.gACT, st.gPR, st.gOBJ, self.layout.grasp.close_request_min, cell.closed)
         p_before = self._tip_p
         cmd, T_tip = cell.step(s)
+        self._tq.append((self.t, self.q.copy()))
         self._tip_p = T_tip[:3, 3].copy()
         if s.active_groups and any(g.startswith("global.search_") for g in s.active_groups):
             self.search_time += cell.cfg.dt
@@ -215,7 +257,145 @@ class OfflinePegRun:
         self.abort_reason = f"timeout waiting for {payloads[0]!r}"
         return ""
 
+    def _grip_send(self, close: bool, peg: int) -> None:
+        """Send an open/close request (rPR 255 / 0) for peg ``peg``; the stroke goes to the stop-and-go bound."""
+        d = self.scene.state()["pegs"].get(f"peg_{peg}", {}).get("diameter_m")
+        if d:
+            c = contact_counts(float(d))
+            self.gripper_strokes.append((0.0, c) if close else (c, 0.0))
+        self._peg = peg
+        self.states.append((self.t, f"{'CLOSE' if close else 'RELEASE'}_{peg}"))
+        self.grip.apply(GripperCommand(rACT=1, rGTO=1, rPR=255 if close else 0, rSP=255, rFR=100))
+
+    def _grip_wait(self, done, what: str, timeout_s: float = 5.0) -> bool:
+        """Step until the gripper status satisfies ``done(status)``; False (abort reason set) on timeout."""
+        t_end = self.t + timeout_s
+        while not done(self.status):
+            if self.t >= t_end:
+                self.abort_reason = f"gripper timeout while {what}"
+                return False
+            self._step()
+        return True
+
+    # ------------------------------------------------------------- sequence
+    def run(self) -> dict[str, Any]:
+        """Run the sequence; returns the result dict (see :func:`summarise`)."""
+        s, cfg = self.solver, self.cfg
+        s.set_input("speed", cfg.speed)
+        s.start(self.q, 0.0)
+        self._tq_q0 = self.q.copy()
+        self._on_groups("")
+        pegs = []
+        ok_all = True
+        for i in range(1, cfg.n_pegs + 1):
+            t_peg = self.t
+            self.max_force = 0.0
+            self.contacts, self.search_time, self.search_path = 0, 0.0, 0.0
+            res = {"peg": i, "inserted": False, "retries": 0}
+            self._scan_inputs()
+            if i == 1:
+                self._activate(f"+global.pickup_lineup_{i}")
+            ok = self._grasp(i) if cfg.overlap else self._grasp_at_rest(i)
+            ok = ok and self._lift_and_insert(i, res) and self._release_and_retract(i)
+            pegs.append(self._peg_result(res, t_peg))
+            if not ok:
+                ok_all = False
+                break
+        if ok_all:
+            if not self._wait(("-global.home +global.hold",)):
+                ok_all = False
+        if not ok_all:
+            self._activate("-pickup* -lift* -insert* -retract* -home +hold")
+            self._brake()
+        return self.summarise(pegs, ok_all)
+
+    def _lift_and_insert(self, i: int, res: dict) -> bool:
+        """Lift, line up and insert peg i; a force cap (or a search that gives up) retries from the line-up."""
+        self._activate(f"-global.hold +global.lift_{i}")
+        done = f"-global.insert_{i} +global.hold"
+        capped = f"-global.insert_{i} +global.insertion_lineup_{i}"
+        gave_up = f"-global.search_{i} +global.insertion_lineup_{i}"    # the search's retry
+        while True:
+            e = self._wait((done, capped, gave_up))
+            if e not in (capped, gave_up):
+                return bool(e)
+            res["retries"] += 1
+            if res["retries"] > self.cfg.max_retries:
+                self._activate(f"-global.insertion_lineup_{i} -global.insert_{i} +global.hold")
+                self.abort_reason = f"force cap exceeded twice on peg {i}"
+                return False
+            self._scan_inputs()
+
+    def _release_and_retract(self, i: int) -> bool:
+        """Release peg i and retract (towards the next pick-up line-up when the task chains it)."""
+        s = self.solver
+        if self.cfg.overlap:
+            # the retract starts on the status echoing the opening request (the scene lets go there) with
+            # the fingers off the peg (overlap.RELEASE_CLEAR_COUNTS)
+            po0 = self.status.gPO
+            self._grip_send(False, i)
+            if not self._grip_wait(lambda st: st.gPR == 0 and (st.gPO <= po0 - RELEASE_CLEAR_COUNTS or st.gOBJ != 0),
+                                   "opening"):
+                return False
+            self._step()
+        else:
+            self._gripper(False, i)
+        chained = f"global.pickup_lineup_{i + 1}" in s.groups
+        nxt = f"-global.retract_{i} +global.pickup_lineup_{i + 1}" if chained \
+            else f"-global.retract_{i} +global.home"
+        self._activate(f"-global.hold +global.retract_{i}")
+        if not self._wait((nxt,)):
+            return False
+        if chained and i == self.cfg.n_pegs:   # the task has more pegs than this run inserts
+            self._activate(f"-global.pickup_lineup_{i + 1} +global.home")
+        return True
+
+    def _grasp(self, i: int) -> bool:
+        """Close on peg i while the close-in runs: start on ``fingers_around_i`` (the gripper fully open by
+        then: gOBJ 3 at rPR 0), end when the status reports the object (gOBJ 2) after the close-in reached
+        the grasp pose, and the world holds the peg."""
+        grasp_pose = f"-global.pickup_closein_{i} +global.hold"
+        if not self._wait((f"fingers_around_{i}",)):
+            return False
+        if not self._grip_wait(lambda st: st.gPR == 0 and st.gOBJ == 3, "opening"):
+            return False
+        self._grip_send(True, i)
+        self.status = self.grip.status()
+        at_pose = [False]
+
+        def closed(st) -> bool:
+            at_pose[0] = at_pose[0] or grasp_pose in self._pending
+            return st.gPR == 255 and st.gOBJ != 0
+        if not self._grip_wait(closed, "closing"):
+            return False
+        if self.status.gOBJ != 2:
+            self.abort_reason = f"gripper closed without an object (gOBJ {self.status.gOBJ})"
+            return False
+        if not at_pose[0]:
+            self.abort_reason = (f"the fingers touched peg {i} before the close-in reached the grasp pose "
+                                 "(the peg's axial place in the fingers would be undefined)")
+            return False
+        if not self._wait((grasp_pose,)):
+            return False
+        return self._world_holds(i)
+
+    def _world_holds(self, i: int) -> bool:
+        """Step until the world holds peg i (the scene decides the grasp), at most ``grasp_timeout_s``."""
+        t_end = self.t + self.cfg.grasp_timeout_s
+        while self.scene.attached is None and self.t < t_end:
+            self._step()
+        held = self.scene.attached
+        if held is None or held.name != f"peg_{i}":
+            self.abort_reason = f"scene: peg_{i} not in the gripper after closing (attached: {held and held.name})"
+            return False
+        return True
+
+    def _grasp_at_rest(self, i: int) -> bool:
+        """The at-rest grasp: close after the close-in reached the grasp pose, for ``gripper_time_s``."""
+        return bool(self._wait((f"-global.pickup_closein_{i} +global.hold",))) and self._gripper(True, i)
+
     def _gripper(self, close: bool, peg: int) -> bool:
+        """At rest: close or open for the fixed ``gripper_time_s`` (the stroke goes to the stop-and-go bound)."""
         d = self.scene.state()["pegs"].get(f"peg_{peg}", {}).get("diameter_m")
         if d:
             c = contact_counts(float(d))
@@ -229,70 +409,18 @@ class OfflinePegRun:
             return False
         return True
 
-    # ------------------------------------------------------------- sequence
-    def run(self) -> dict[str, Any]:
-        """Run the sequence; returns the result dict (see :func:`summarise`)."""
-        s, cfg = self.solver, self.cfg
-        s.set_input("speed", cfg.speed)
-        s.start(self.q, 0.0)
-        self._on_groups("")
-        pegs = []
-        ok_all = True
-        for i in range(1, cfg.n_pegs + 1):
-            t_peg = self.t
-            self.max_force = 0.0
-            self.contacts, self.search_time, self.search_path = 0, 0.0, 0.0
-            res = {"peg": i, "inserted": False, "retries": 0}
-            self._scan_inputs()
-            if i == 1:
-                self._activate(f"+global.pickup_lineup_{i}")
-            if not self._wait((f"-global.pickup_closein_{i} +global.hold",)):
-                ok_all = False
-                pegs.append(self._peg_result(res, t_peg))
-                break
-            if not self._gripper(True, i):
-                ok_all = False
-                pegs.append(self._peg_result(res, t_peg))
-                break
-            self._activate(f"-global.hold +global.lift_{i}")
-            done = f"-global.insert_{i} +global.hold"
-            capped = f"-global.insert_{i} +global.insertion_lineup_{i}"
-            gave_up = f"-global.search_{i} +global.insertion_lineup_{i}"    # the search's retry
-            while True:
-                e = self._wait((done, capped, gave_up))
-                if e in (capped, gave_up):
-                    res["retries"] += 1
-                    if res["retries"] > cfg.max_retries:
-                        self._activate(f"-global.insertion_lineup_{i} -global.insert_{i} +global.hold")
-                        self.abort_reason = f"force cap exceeded twice on peg {i}"
-                        e = ""
-                    else:
-                        self._scan_inputs()
-                        continue
-                break
-            if not e:
-                ok_all = False
-                pegs.append(self._peg_result(res, t_peg))
-                break
-            self._gripper(False, i)
-            chained = f"global.pickup_lineup_{i + 1}" in s.groups
-            nxt = f"-global.retract_{i} +global.pickup_lineup_{i + 1}" if chained \
-                else f"-global.retract_{i} +global.home"
-            self._activate(f"-global.hold +global.retract_{i}")
-            if not self._wait((nxt,)):
-                ok_all = False
-                pegs.append(self._peg_result(res, t_peg))
-                break
-            if chained and i == cfg.n_pegs:   # the task has more pegs than this run inserts
-                self._activate(f"-global.pickup_lineup_{i + 1} +global.home")
-            pegs.append(self._peg_result(res, t_peg))
-        if ok_all:
-            if not self._wait(("-global.home +global.hold",)):
-                ok_all = False
-        if not ok_all:
-            self._activate("-pickup* -lift* -insert* -retract* -home +hold")
-            self._brake()
-        return self.summarise(pegs, ok_all)
+    def _blended_bound(self) -> dict[str, Any]:
+        """:func:`~.cycle_time.blended_bound_of_run` of this run (the makespan from 0 to now)."""
+        if len(self._tq) < 3:
+            return {"lb_blended_s": None, "lb_blended_unmeasured": "fewer than 3 cycles"}
+        pegs = self.scene.state()["pegs"]
+        diam = {i: float(pegs[f"peg_{i}"]["diameter_m"]) for i in range(1, 6)
+                if (pegs.get(f"peg_{i}") or {}).get("diameter_m")}
+        t = np.array([a for a, _ in self._tq])
+        q = np.array([b for _, b in self._tq])
+        return blended_bound_of_run(np.concatenate([[0.0], t]), np.vstack([self._tq_q0, q]), self.rec.groups,
+                                    self.rec.events, self.limits.max_velocity, self.limits.max_acceleration,
+                                    self.cell.kin, diam, TASK_FILE, self.cfg.task_params, self.cfg.speed)
 
     def _brake(self) -> None:
         for _ in range(int(0.5 / self.cfg.dt)):
@@ -319,6 +447,7 @@ class OfflinePegRun:
         lb = lb_motion + gripper_lower_bound(self.gripper_strokes)
         comp = np.array(self.cell.compute_s) * 1e3 if self.cell.compute_s else None
         c = self.cell.counters()
+        blended = self._blended_bound()
         return {
             "harness": "offline (in-process TaskSolver + SceneSim, no ROS)",
             "succeeded": bool(ok and len(pegs) == self.cfg.n_pegs and all(p["inserted"] for p in pegs)),
@@ -330,6 +459,14 @@ class OfflinePegRun:
             "lower_bound_s": lb,
             "lb_ratio": self.t / lb if lb > 0 else None,
             "lb_assumptions": list(ASSUMPTIONS),
+            "lb_blended_s": blended.get("lb_blended_s"),
+            "lb_blended_ratio": (self.t / blended["lb_blended_s"] if blended.get("lb_blended_s") else None),
+            "lb_blended_assumptions": list(LB_BLENDED_ASSUMPTIONS),
+            "lb_blended_pieces": {k: blended.get(k) for k in ("motion_s", "spans", "lb_blended_unmeasured",
+                                                                  "topp_sd_max", "topp_grid_stride")
+                                  if k in blended},
+            "time_breakdown_s": time_breakdown(self.rec.groups, 0.0, self.t),
+            "time_by_stage_s": stage_times(self.rec.groups, 0.0, self.t),
             "limit_violations": c["limit_violations"],
             "limit_violations_by_kind": c["limit_violations_by_kind"],
             "saturation_events": c["saturation_events"],

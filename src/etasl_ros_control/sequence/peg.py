@@ -5,11 +5,12 @@ controller running, within ``hardware_timeout_s`` (wall time); else the run abor
 with a reason naming it (``robot not connected: no RSI datagram on ... for 30 s``)
 before anything moves. Then per peg i::
 
-    SCAN_i -> OPEN_i -> PICKUP_LINEUP_i -> CLOSEIN_i -> CLOSE_i (verify object) [-> JUDGE_GRASP_i]
-      -> LIFT_i -> BIAS_i -> INSERTION_LINEUP_i -> INSERT_i
+    (MOVE_1: +pickup_lineup_1, the first line-up starts while SCAN_1 / OPEN_1 run)
+    SCAN_i -> OPEN_i -> PICKUP_LINEUP_i -> CLOSEIN_i (fingers around the peg) -> CLOSE_i (gOBJ 2)
+      -> GRASPED_i (grasp pose) [-> JUDGE_GRASP_i] -> LIFT_i -> BIAS_i -> INSERTION_LINEUP_i -> INSERT_i
            INSERT_i --capped--> RETRY_i -> RESCAN_i -> INSERTION_LINEUP_i   (once; twice -> aborted)
-      -> RELEASE_i [-> JUDGE_INSERT_i] -> RETRACT_i -> PLACED_i -> START_{i+1} ... -> WAIT_HOME (or GO_HOME)
-      -> succeeded
+      -> RELEASE_i (request echoed, fingers opening) [-> JUDGE_INSERT_i] -> RETRACT_i -> PLACED_i
+      -> START_{i+1} ... -> WAIT_HOME (or GO_HOME) -> succeeded
 
 With a judge (``scene_state_topic``: the scene simulator's per-peg state) the bracketed states
 make the world confirm each grasp and insertion (:class:`.states.SceneCheck`): a peg the scene
@@ -43,8 +44,8 @@ import smach
 from ..exceptions import ConfigError
 from .health import SceneJudge, peg_verdict
 from .machine import add_stop_state, sequence_machine
-from .states import (ActivateCmd, Callback, EventListener, GripperCommand, SceneCheck, ScanRequest, StopFlag,
-                     TriggerCall, WaitForEvent, WaitForHardware)
+from .overlap import GripperSend, PrimedWaitForHardware as WaitForHardware, SharedActivateCmd as ActivateCmd
+from .states import Callback, EventListener, GripperCommand, SceneCheck, ScanRequest, StopFlag, TriggerCall, WaitForEvent
 
 STOP_CMD = "-pickup* -lift* -insert* -retract* -home +global.hold"
 
@@ -198,21 +199,24 @@ def _add_peg_states(cfg: PegSequenceConfig, i: int, svc: str, listener: EventLis
     def mark_start(ud):
         progress.start(i, now())
         return "succeeded"
-    add(f"START_{i}", Callback(mark_start, stop=stop), transitions={"succeeded": f"SCAN_{i}", **ab})
+    add(f"START_{i}", Callback(mark_start, stop=stop), transitions={"succeeded": "MOVE_1" if i == 1 else f"SCAN_{i}",
+                                                                    **ab})
+    if i == 1:     # overlap: the first line-up starts towards the layout's slot while scanning and opening
+        add("MOVE_1", ActivateCmd(listener, svc, "+global.pickup_lineup_1", None, T, stop),
+            transitions={"succeeded": "SCAN_1", **ab})
     add(f"SCAN_{i}", scan(i, f"SCAN_{i}"), transitions={"succeeded": f"OPEN_{i}", **ab})
     add(f"OPEN_{i}", grip(0, False), transitions={"succeeded": f"PICKUP_LINEUP_{i}", **ab})
-    lineup_done = f"-global.pickup_lineup_{i} +global.pickup_closein_{i}"
-    if i == 1:
-        st = ActivateCmd(listener, svc, "+global.pickup_lineup_1", lineup_done, T, stop)
-    else:
-        st = WaitForEvent(listener, lineup_done, T, stop)
-    add(f"PICKUP_LINEUP_{i}", st, transitions={"succeeded": f"CLOSEIN_{i}", **ab})
-    add(f"CLOSEIN_{i}", WaitForEvent(listener, f"-global.pickup_closein_{i} +global.hold", T, stop),
+    add(f"PICKUP_LINEUP_{i}", WaitForEvent(listener, f"-global.pickup_lineup_{i} +global.pickup_closein_{i}", T, stop),
+        transitions={"succeeded": f"CLOSEIN_{i}", **ab})
+    # overlap (sequence/overlap.py): close once the peg is between the fingers, lift on gOBJ 2 + grasp pose
+    add(f"CLOSEIN_{i}", WaitForEvent(listener, f"fingers_around_{i}", T, stop),
         transitions={"succeeded": f"CLOSE_{i}", **ab})
     judged_grasp, judged_insert = _judge_states(cfg, judge, stop, now) if judge is not None else (None, None)
-    after_close, after_release = (f"JUDGE_GRASP_{i}", f"JUDGE_INSERT_{i}") if judge is not None else \
+    after_grasp, after_release = (f"JUDGE_GRASP_{i}", f"JUDGE_INSERT_{i}") if judge is not None else \
         (f"LIFT_{i}", f"RETRACT_{i}")
-    add(f"CLOSE_{i}", grip(255, True), transitions={"succeeded": after_close, **ab})
+    add(f"CLOSE_{i}", grip(255, True), transitions={"succeeded": f"GRASPED_{i}", **ab})
+    add(f"GRASPED_{i}", WaitForEvent(listener, f"-global.pickup_closein_{i} +global.hold", T, stop),
+        transitions={"succeeded": after_grasp, **ab})
     if judge is not None:
         add(f"JUDGE_GRASP_{i}", judged_grasp(i), transitions={"succeeded": f"LIFT_{i}", **ab})
     add(f"LIFT_{i}", ActivateCmd(listener, svc, f"-global.hold +global.lift_{i}",
@@ -238,7 +242,8 @@ def _add_peg_states(cfg: PegSequenceConfig, i: int, svc: str, listener: EventLis
         return "succeeded"
     add(f"RETRY_{i}", Callback(retry, stop=stop), transitions={"succeeded": f"RESCAN_{i}", **ab})
     add(f"RESCAN_{i}", scan(i, f"RESCAN_{i}"), transitions={"succeeded": f"INSERTION_LINEUP_{i}", **ab})
-    add(f"RELEASE_{i}", grip(0, False), transitions={"succeeded": after_release, **ab})
+    add(f"RELEASE_{i}", GripperSend(0, speed=cfg.gripper_speed, force=cfg.gripper_force, timeout_s=cfg.gripper_timeout_s,
+                                    stop=stop), transitions={"succeeded": after_release, **ab})
     if judge is not None:
         add(f"JUDGE_INSERT_{i}", judged_insert(i), transitions={"succeeded": f"RETRACT_{i}", **ab})
     after = f"-global.retract_{i} +global.pickup_lineup_{i + 1}" if chained_next else \
