@@ -88,7 +88,9 @@ def main() -> None:
     res = run_cad_task_offline(str(tmp / "pegbar_task.py"),
                                CadSimConfig(peg_set="h6", seed=a.seed, noise=not a.no_noise, solver=vm))
     solver, limits = make_solver(None, 0.004, vm)
-    ref = OfflinePegRun(OfflineConfig(peg_set="h6", seed=a.seed, noise=not a.no_noise, overlap=False), solver, limits).run()
+    # the hand-written task on the generated SEQUENCE's at-rest grasp and release: tasks compared like with like
+    ref = OfflinePegRun(OfflineConfig(peg_set="h6", seed=a.seed, noise=not a.no_noise, overlap=False),
+                        solver, limits).run()
     s1 = _steal()
     ratio = res["makespan_s"] / ref["makespan_s"] if ref["succeeded"] and res["completed"] else None
     print(f"{'file':<22} cad_to_task wall [s]")

@@ -33,6 +33,7 @@ def test_pegbar_all_h6_pegs_inserted_within_5_percent_of_the_hand_written_task(p
     assert res["failed_solves"] == 0 and res["force_cap_events"] == 0
     assert res["max_force_n"] < 40.0
     solver, limits = make_solver(None, 0.004, VM)
+    # the hand-written task on the same at-rest grasp and release as the generated SEQUENCE (no overlap)
     ref = OfflinePegRun(OfflineConfig(peg_set="h6", seed=1, noise=True, overlap=False), solver, limits).run()
     assert ref["succeeded"]
     assert abs(res["makespan_s"] / ref["makespan_s"] - 1.0) <= 0.05, (res["makespan_s"], ref["makespan_s"])

@@ -2,8 +2,9 @@
 
 * :class:`GripperSend`: send a gripper request and end on the first fresh status that echoes it
   (gPR) with the fingers ``RELEASE_CLEAR_COUNTS`` (2 mm) off the peg, while they still move: the
-  release (``RELEASE_i``) ends there and the retract starts with the fingers opening (the scene lets the peg go on that status, :func:`~etasl_ros_control.devices.
-  scene_sim.gripper_closed`); the next close (``OPEN_i`` of the next peg) waits for the fingers open.
+  release (``RELEASE_i``) ends there and the retract starts with the fingers opening (the scene
+  lets the peg go on that status, :func:`~etasl_ros_control.devices.scene_sim.gripper_closed`); the
+  next close (``OPEN_i`` of the next peg) waits for the fingers open.
 
 The close overlaps the close-in without a new state: ``CLOSEIN_i`` waits for the task's
 ``fingers_around_i`` event (the peg between the fingers), ``CLOSE_i`` ends on gOBJ 2 (object
