@@ -95,8 +95,9 @@ CYCLE_KEYS = ("lb_blended_s", "lb_blended_ratio", "lb_blended_assumptions", "lb_
               "time_by_stage_s")
 
 
-def _launch_runs(sets, seeds, hardware, rt_priority=30):
-    """(peg_set, seed, noise, report.json or None) per run of the whole smach_peg.launch."""
+def _launch_runs(sets, seeds, hardware, rt_priority=30, keep="bench-peg-runs"):
+    """(peg_set, seed, noise, report.json or None) per run of the whole smach_peg.launch (reports kept in
+    results/<keep>/ at rt_priority 30)."""
     import socket
     import tempfile
     from pathlib import Path
@@ -119,9 +120,9 @@ def _launch_runs(sets, seeds, hardware, rt_priority=30):
                 rep = json.loads(reports[-1].read_text()) if reports else None
             if rep is not None and rt_priority == 30:
                 # keep each run's report for a look at its late events and counters afterwards
-                keep = Path(ROOT, "results", "bench-peg-runs")
-                keep.mkdir(parents=True, exist_ok=True)
-                (keep / f"{peg_set}-seed{seed}-noise-{'on' if noise else 'off'}.json").write_text(json.dumps(rep))
+                keep_dir = Path(ROOT, "results", keep)
+                keep_dir.mkdir(parents=True, exist_ok=True)
+                (keep_dir / f"{peg_set}-seed{seed}-noise-{'on' if noise else 'off'}.json").write_text(json.dumps(rep))
                 rep["steal_pct"] = steal.get("cpu")
                 rep["steal_pct_by_cpu"] = {k: v for k, v in steal.items() if k != "cpu"}
             yield peg_set, seed, noise, rep
@@ -140,6 +141,11 @@ def _offline_report(r: dict) -> dict:
 def _max(vals):
     vals = [v for v in vals if isinstance(v, (int, float))]
     return max(vals) if vals else None
+
+
+def _mean(vals):
+    vals = [v for v in vals if isinstance(v, (int, float))]
+    return sum(vals) / len(vals) if vals else None
 
 
 def _sum(vals):
@@ -162,10 +168,21 @@ def main() -> None:
     ap.add_argument("--sets", default="loose,d9,h6")
     ap.add_argument("--rt-compare", action="store_true",
                     help="launch harness: rt_priority 30 vs 0, written to results/bench-peg-rt.json only")
+    ap.add_argument("--load", default="",
+                    help="launch harness: N[,N...] busy processes beside the stack (bench/cpu_load.py), "
+                         "written to results/bench-peg-load.json only")
     a = ap.parse_args()
     sets = a.sets.split(",")
     if a.rt_compare:
         return rt_compare(sets, a.seeds, a.hardware)
+    if a.load:
+        try:
+            loads = [int(n) for n in a.load.split(",")]
+        except ValueError:
+            ap.error(f"--load must be N[,N...] (e.g. 0,2,4), got {a.load!r}")
+        if any(n < 0 for n in loads):
+            ap.error("--load: N >= 0")
+        return load_compare(sets, a.seeds, a.hardware, loads)
     if a.harness == "offline":
         print("harness: offline (in-process TaskSolver + SceneSim + sequence logic, no ROS)", flush=True)
         results = ((ps, sd, nz, _offline_report(r)) for ps, sd, nz, r in _offline_runs(sets, a.seeds))
@@ -268,25 +285,60 @@ def rt_compare(sets, seeds, hardware) -> None:
                   f"{r.get('outcome', 'no report')} inserted {r.get('inserted')} makespan "
                   f"{_fmt(r.get('makespan_s'), '.2f')} s "
                   + " ".join(f"{k} {_fmt(r.get(k))}" for k in RT_FIGURES) + f" {r.get('reason', '')}", flush=True)
-        got = [r for r in reps if r is not None]
-        agg = {"runs": len(reps), "runs_without_report": len(reps) - len(got),
-               "success_rate": sum(r.get("outcome") == "succeeded" and r.get("inserted") == 5 for r in got) / len(reps)
-               if reps else None,
-               "makespan_max_s": _max([r.get("makespan_s") for r in got]),
-               # what the kernel granted, first run (the named entries; per-thread lists left out)
-               "rt_policies": {k: v for k, v in ((got[0].get("rt_policies") or {}) if got else {}).items()
-                               if "[" not in k}}
-        for k in RT_FIGURES:
-            agg[k], agg[f"{k}_runs_without"] = _sum([r.get(k) for r in got])
-        cycles = _sum([((r.get("control_loop") or {}).get("cycles")) for r in got])[0]
-        missed = _sum([((r.get("control_loop") or {}).get("missed_cycles")) for r in got])[0]
-        agg["cycles"], agg["missed_cycles"] = cycles, missed
-        out["by_rt_priority"][str(prio)] = agg
+        out["by_rt_priority"][str(prio)] = _agg(reps)
     a, b = out["by_rt_priority"]["30"], out["by_rt_priority"]["0"]
     out["rt0_minus_rt30"] = {k: (b[k] - a[k]) if isinstance(a.get(k), (int, float)) and isinstance(b.get(k), (int, float))
                              else None for k in RT_FIGURES + ("missed_cycles", "makespan_max_s", "success_rate")}
     os.makedirs(os.path.join(ROOT, "results"), exist_ok=True)
     write_json(os.path.join(ROOT, "results", "bench-peg-rt.json"), out)
+    print(json.dumps(out))
+
+
+LOAD_FIGURES = ("late_commands", "braking_replies", "robot_limit_violations", "late_rsi_replies")
+
+
+def _agg(reps: list) -> dict:
+    """Success, makespan, the RT figures and the control process's real-time settings of runs at one setting."""
+    got = [r for r in reps if r is not None]
+    agg = {"runs": len(reps), "runs_without_report": len(reps) - len(got),
+           "success_rate": sum(r.get("outcome") == "succeeded" and r.get("inserted") == 5 for r in got) / len(reps)
+           if reps else None,
+           "makespan_max_s": _max([r.get("makespan_s") for r in got]),
+           "makespan_mean_s": _mean([r.get("makespan_s") for r in got]),
+           # what the kernel granted, first run (the named entries; per-thread lists left out)
+           "rt_policies": {k: v for k, v in ((got[0].get("rt_policies") or {}) if got else {}).items()
+                           if "[" not in k}}
+    for k in RT_FIGURES + LOAD_FIGURES:
+        agg[k], agg[f"{k}_runs_without"] = _sum([r.get(k) for r in got])
+    agg["cycles"] = _sum([((r.get("control_loop") or {}).get("cycles")) for r in got])[0]
+    agg["missed_cycles"] = _sum([((r.get("control_loop") or {}).get("missed_cycles")) for r in got])[0]
+    return agg
+
+
+def load_compare(sets, seeds, hardware, loads) -> None:
+    """The same launch runs beside N busy processes (bench/cpu_load.py) per N; results/bench-peg-load.json."""
+    from cpu_load import CpuLoad, load_cpus
+    out = {"harness": f"launch ({hardware})", "sets": sets, "seeds": seeds, "by_load": {}}
+    for n in loads:
+        reps = []
+        with CpuLoad(load_cpus(n, max(os.sched_getaffinity(0)))) as load:
+            policies = load.policies()
+            for peg_set, seed, noise, rep in _launch_runs(sets, seeds, hardware,
+                                                          keep=f"bench-peg-load-runs/load{n}"):
+                reps.append(rep)
+                r = rep or {}
+                print(f"load {n} {peg_set} seed {seed} noise {'on' if noise else 'off'}: "
+                      f"{r.get('outcome', 'no report')} inserted {r.get('inserted')} makespan {_fmt(r.get('makespan_s'), '.2f')} s "
+                      + " ".join(f"{k} {_fmt(r.get(k))}" for k in RT_FIGURES + LOAD_FIGURES)
+                      + f" {r.get('reason', '')}", flush=True)
+        out["by_load"][str(n)] = dict(_agg(reps), load=n, load_policies=policies)
+    os.makedirs(os.path.join(ROOT, "results"), exist_ok=True)
+    write_json(os.path.join(ROOT, "results", "bench-peg-load.json"), out)
+    for n, a in out["by_load"].items():
+        loop = {k: v for k, v in a["rt_policies"].items() if k.startswith("etasl_control_node")}
+        print(f"load {n}: success {_fmt(a['success_rate'], '.2f')} makespan max {_fmt(a['makespan_max_s'], '.2f')} s "
+              f"late commands {_fmt(a['late_commands'])} braking {_fmt(a['braking_replies'])} robot violations "
+              f"{_fmt(a['robot_limit_violations'])} rt {json.dumps(loop)}", flush=True)
     print(json.dumps(out))
 
 

@@ -109,6 +109,7 @@ class ScenePlant:
         self.max_input_age_s = float(max_input_age_s)
         self.max_consecutive_faults = int(max_consecutive_faults)
         self._lock = threading.Lock()
+        self.resets = 0                               # ~reset_scene calls so far (the seed offset)
         self.sim = self._new_scene()
         self.sim.set_camera_faults(parse_camera_faults(camera_fault, self.sim.part_names()))
         self.q: Optional[np.ndarray] = None      # last good arm joints [rad]
@@ -126,7 +127,8 @@ class ScenePlant:
             self._start_engine()
 
     def _new_scene(self) -> SceneSim:
-        return make_scene(self.physics, self.layout, seed=self._seed, noise=self._noise, missing=self._missing)
+        return make_scene(self.physics, self.layout, seed=self._seed + self.resets, noise=self._noise,
+                          missing=self._missing)
 
     # ------------------------------------------------------------------ physics engine (world-selection seam)
     def _start_engine(self) -> None:
@@ -252,16 +254,35 @@ class ScenePlant:
         with self._lock:
             self.error, self.bad_consecutive, self.q = None, 0, None
 
-    def reset_scene(self) -> None:
-        """Pegs back in the rack (but the missing ones), fresh draws; the camera faults stay."""
+    def reset_scene(self) -> dict:
+        """Pegs back in the rack (but the missing ones), the next draws; the camera faults stay.
+
+        Reset ``k`` (1, 2, ...) draws noise and grasp residuals from seed ``seed + k``: every run of a
+        soak gets its own draws, and the same ones again in the next soak.
+
+        Returns:
+            ``{"resets": k, "seed": seed + k, "dropped": <the peg that was in the gripper, or None>,
+            "states": {peg: state before the reset}}``.
+
+        Raises:
+            InputError: the plant is in error (``restart()`` first: a reset would hide why it stopped).
+        """
         with self._lock:
+            if self.error:
+                raise InputError(f"scene in error ({self.error}): call ~restart first, then ~reset_scene")
+            before = self.sim.state()
+            self.resets += 1
             faults = self.sim.camera_faults
             self.sim = self._new_scene()
             self.sim.set_camera_faults(faults)
+            # the fingers stay as they are: closed ones hold nothing now, only the next closing grasps
+            self.sim.gripper_is_closed = self.closed
             self._last_state = None
             if self._engine is not None:
                 self._engine.scene, self.sim.stats = self.sim, self._engine
                 self._tool_samples = []
+        return {"resets": self.resets, "seed": self._seed + self.resets, "dropped": before.get("attached"),
+                "states": {n: p.get("state") for n, p in (before.get("pegs") or {}).items()}}
 
     def fail(self, reason: str) -> None:
         """Put the plant in error (e.g. the node's step raised); the first reason stays."""

@@ -46,11 +46,15 @@ messages: input checks, fault rule, grasp and physics are
 :Services:
     ``~scan`` (std_srvs/Trigger): publish one noisy scan of every part.
     ``~restart`` (std_srvs/Trigger): clear an error (explicit restart).
-    ``~reset_scene`` (std_srvs/Trigger): pegs back in the rack (but the missing ones), fresh
-        draws; the camera faults stay.
+    ``~reset_scene`` (std_srvs/Trigger): pegs back in the rack (but the missing ones), a peg in the
+        gripper taken out, the next draws (reset k: seed ``~seed + k``); the camera faults stay. Answer
+        (success): JSON ``{resets, seed, dropped, states}`` (``states``: each peg's state before).
+        Refused (success false, the scene unchanged) while the scene is in error (``~restart``
+        first) or frozen (``~stall``). Between runs of one stack (``bench/soak.py``), not a relaunch.
 """
 from __future__ import annotations
 
+import json
 import time
 
 
@@ -212,8 +216,18 @@ def main() -> None:
         return TriggerResponse(success=True, message="restarted")
 
     def on_reset_scene(_req) -> TriggerResponse:
-        plant.reset_scene()
-        return TriggerResponse(success=True, message="scene reset: pegs in the rack")
+        from ..exceptions import InputError
+        if node.stalled:
+            return TriggerResponse(success=False, message="scene frozen (fault injection): publish False on "
+                                                          "~stall first, then ~reset_scene")
+        try:
+            done = plant.reset_scene()
+        except InputError as exc:       # refused: the scene stays as it was and keeps serving
+            rospy.logwarn(f"scene_simulator: reset refused: {exc}")
+            return TriggerResponse(success=False, message=str(exc))
+        rospy.loginfo("scene_simulator: scene reset %d (seed %d): pegs in the rack%s", done["resets"], done["seed"],
+                      f", {done['dropped']} taken from the gripper" if done["dropped"] else "")
+        return TriggerResponse(success=True, message=json.dumps(done))
 
     rospy.Subscriber(rospy.get_param("~joint_states_topic", "/joint_states"), JointState,
                      lambda m: plant.on_joints(m.name, m.position, time.monotonic()), queue_size=5)
