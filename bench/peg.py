@@ -335,7 +335,7 @@ def load_compare(sets, seeds, hardware, loads) -> None:
     os.makedirs(os.path.join(ROOT, "results"), exist_ok=True)
     write_json(os.path.join(ROOT, "results", "bench-peg-load.json"), out)
     for n, a in out["by_load"].items():
-        loop = {k: v for k, v in a["rt_policies"].items() if k.startswith("etasl_control_node")}
+        loop = {k: f"{v.get('policy')} {v.get('priority')}" for k, v in a["rt_policies"].items() if isinstance(v, dict)}
         print(f"load {n}: success {_fmt(a['success_rate'], '.2f')} makespan max {_fmt(a['makespan_max_s'], '.2f')} s "
               f"late commands {_fmt(a['late_commands'])} braking {_fmt(a['braking_replies'])} robot violations "
               f"{_fmt(a['robot_limit_violations'])} rt {json.dumps(loop)}", flush=True)

@@ -17,8 +17,8 @@ limit violations, control-cycle compute and latency p99 (``~reset_stats`` of the
 each run's start), rosout messages by level, size of the logs and of report_dir.
 
 Every ``--sample-s`` seconds and at each run's end: RSS (``/proc/<pid>/status`` VmRSS), open fds
-(``/proc/<pid>/fd``) and threads of every node's process (and each node's child processes, e.g.
-the RSI I/O child), the master and roslaunch; kept as samples. ``fds``/``threads`` {node:
+(``/proc/<pid>/fd``) and threads of every node's process (and each node's child processes,
+``<node>/<comm>``, e.g. the RSI I/O child), the master and roslaunch; kept as samples. ``fds``/``threads`` {node:
 [start, end]}: start when run 1 ended (task compiled, every connection made once), end the last
 sample; a node restarted per run (peg_sequence, run_report) is a new process each run.
 
@@ -79,6 +79,14 @@ def child_pids(pid: int) -> list[int]:
     return sorted(set(out))
 
 
+def _comm(pid: int) -> str:
+    try:
+        with open(f"/proc/{pid}/comm") as fh:
+            return fh.read().strip() or "child"
+    except OSError:
+        return "child"
+
+
 def fit_mb_per_h(samples: list) -> float | None:
     """Least-squares slope of [[t_s, MB], ...] in MB per hour (None under 3 samples or no time spread)."""
     pts = [(t, m) for t, m in samples if isinstance(t, (int, float)) and isinstance(m, (int, float))]
@@ -115,8 +123,13 @@ class Sampler:
         t = round(time.monotonic() - self.t0, 2)
         procs = dict(named_pids)
         for name, pid in named_pids.items():
-            for i, c in enumerate(child_pids(pid)):
-                procs[f"{name}/child{i}"] = c
+            if name == "roslaunch":
+                continue                   # its children are the nodes, sampled under their names
+            seen: dict[str, int] = {}
+            for c in child_pids(pid):      # named by command (a stable name while pids change)
+                comm = _comm(c)
+                seen[comm] = seen.get(comm, 0) + 1
+                procs[f"{name}/{comm}" + (f"#{seen[comm]}" if seen[comm] > 1 else "")] = c
         with self.lock:
             for name, pid in procs.items():
                 s = proc_sample(pid)

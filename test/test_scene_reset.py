@@ -184,7 +184,7 @@ def test_process_sample_and_sampler_shape():
         for _ in range(3):
             s.sample({"me": os.getpid()})
         assert "me" in s.samples and len(s.samples["me"]) == 3
-        assert any(name.startswith("me/child") for name in s.samples)     # the child process is sampled too
+        assert any(name.startswith("me/") for name in s.samples)          # the child process is sampled too
         start_end = s.start_end(2, 0.0)
         assert set(start_end) == set(s.samples) and all(len(v) == 2 for v in start_end.values())
     finally:

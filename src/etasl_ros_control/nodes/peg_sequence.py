@@ -15,6 +15,9 @@
     ``~wait_timeout`` (float, s wall, 60): how long to wait for the controller's activate_cmd and
     for a gripper status without communication fault (``Robotiq2FGripperRobotInput``),
     ``~exit_on_done`` (bool, false): shut the node down after the result.
+    Groups an earlier run left on (the controller's latched ``active_groups``, e.g. ``hold``) are switched
+    off before the run (``-global.*``, as on a fresh controller): the node may be run again on the same
+    control node (``bench/soak.py``).
     ``~compile_timeout`` (float, s wall, 600): while the control node says ``compiling task ...``
     (rosout; a first start compiles the task, later ones load it from the cache) the wait for
     the controller is extended to this.
@@ -212,6 +215,52 @@ class HealthWatch:
             _wall.sleep(self.period_s)
 
 
+#: a fresh controller runs only ``global``; a run before this one on the same control node (bench/soak.py)
+#: ended holding (``hold``, after an abort also a motion group), and ``+pickup_lineup_1`` beside ``hold`` never moves
+CLEAR_GROUPS_CMD = "-global.*"
+
+
+class LeftoverGroups:
+    """The controller's latched ``active_groups``: what a run before this one left switched on."""
+
+    def __init__(self, controller: str):
+        import rospy
+        from std_msgs.msg import String
+        self.active = ""       # nothing heard: a fresh controller (or none yet)
+        self._sub = rospy.Subscriber(f"/{controller}/active_groups", String,
+                                     lambda m: setattr(self, "active", m.data), queue_size=1)
+
+    def leftover(self) -> list[str]:
+        return [g for g in self.active.split() if g != "global"]
+
+
+def clear_groups(cfg, groups: LeftoverGroups) -> str:
+    """Every group but ``global`` off before the run when an earlier run left some on; '' or why not."""
+    import rospy
+
+    from ..srv import Command
+    left = groups.leftover()
+    if not left:
+        return ""
+    rospy.loginfo("peg_sequence: groups left on by an earlier run switched off first: %s", " ".join(left))
+    svc = f"/{cfg.controller}/activate_cmd"
+    try:
+        rospy.wait_for_service(svc, timeout=5.0)
+        ok = rospy.ServiceProxy(svc, Command)(CLEAR_GROUPS_CMD).ok
+    except (rospy.ROSException, rospy.ServiceException) as e:
+        return f"activate_cmd '{CLEAR_GROUPS_CMD}' before the run failed: {e}"
+    return "" if ok else f"activate_cmd '{CLEAR_GROUPS_CMD}' before the run refused by the controller"
+
+
+def start_after(delay_s: float, cfg, groups: LeftoverGroups) -> str:
+    """Wait ``delay_s`` [s ROS time], then :func:`clear_groups`; '' or why the run cannot start."""
+    import rospy
+    t_wait = rospy.get_time() + delay_s
+    while not rospy.is_shutdown() and rospy.get_time() < t_wait:
+        rospy.sleep(0.01)
+    return clear_groups(cfg, groups)
+
+
 def first_cause(reason: str, health) -> str:
     """An abort reason that names the health problem seen before a wait timed out."""
     if health.first_cause and "timeout" in reason and health.first_cause not in reason:
@@ -270,6 +319,7 @@ def main() -> None:
     rospy.Service("~stop", Trigger, on_stop)
 
     listener = EventListener(f"/{cfg.controller}/e_event")
+    groups = LeftoverGroups(cfg.controller)
     judge = SceneJudge(cfg.scene_state_topic, cfg.scene_max_age_s) if cfg.scene_state_topic else None
     health = RunHealth(float(rospy.get_param("~max_bad_share", 0.1)), float(rospy.get_param("~health_window", 10.0)))
 
@@ -300,10 +350,9 @@ def main() -> None:
         return abort_before_start(why)
     if not wait_for_gripper(wait_s):
         return abort_before_start("gripper driver not communicating (no status without gFLT 0x09)")
-    delay = float(rospy.get_param("~start_delay", 0.5))
-    t_wait = rospy.get_time() + delay
-    while not rospy.is_shutdown() and rospy.get_time() < t_wait:
-        rospy.sleep(0.01)
+    why = start_after(float(rospy.get_param("~start_delay", 0.5)), cfg, groups)
+    if why:
+        return abort_before_start(why)
     watch = HealthWatch(stop, judge, health)
     t0 = rospy.get_time()
 
