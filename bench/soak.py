@@ -20,7 +20,8 @@ Every ``--sample-s`` seconds and at each run's end: RSS (``/proc/<pid>/status`` 
 (``/proc/<pid>/fd``) and threads of every node's process (and each node's child processes,
 ``<node>/<comm>``, e.g. the RSI I/O child), the master and roslaunch; kept as samples. ``fds``/``threads`` {node:
 [start, end]}: start when run 1 ended (task compiled, every connection made once), end the last
-sample; a node restarted per run (peg_sequence, run_report) is a new process each run.
+sample; a node re-run per run (peg_sequence, run_report) is a new process each run, growing while
+it records: its ``rss_samples`` are the ones at each run's end (``per_run_node_rss_samples``: all).
 
 Writes results/bench-soak.json (quiet) or results/bench-soak-load.json (``--load N``: N busy
 processes pinned to the CPUs, bench/cpu_load.py) through jsonfile.write_json, and prints a summary:
@@ -119,7 +120,8 @@ class Sampler:
         self.pids: dict[str, int] = {}
         self.lock = threading.Lock()
 
-    def sample(self, named_pids: dict[str, int]) -> None:
+    def sample(self, named_pids: dict[str, int]) -> float:
+        """One sample of every process in ``named_pids`` and its children; the sample's t [s]."""
         t = round(time.monotonic() - self.t0, 2)
         procs = dict(named_pids)
         for name, pid in named_pids.items():
@@ -136,6 +138,7 @@ class Sampler:
                 if s is not None:
                     self.samples.setdefault(name, []).append([t, round(s[0], 3), s[1], s[2]])
                     self.pids[name] = pid
+        return t
 
     def start_end(self, col: int, since_t: float) -> dict[str, list]:
         """{name: [value at the first sample at or after ``since_t``, value at the last sample]}."""
@@ -366,7 +369,6 @@ def soak(minutes: float, physics: str, peg_set: str, sample_s: float, run_timeou
     th = threading.Thread(target=sample_loop, name="sampler", daemon=True)
     th.start()
     rows, prev, warm_t = [], (None, None), None
-    logs = []
     try:
         k = 0
         while True:
@@ -376,13 +378,13 @@ def soak(minutes: float, physics: str, peg_set: str, sample_s: float, run_timeou
             rep = wait_report(stack.report_dir, k - 1, run_timeout_s + (600.0 if k == 1 else 0.0), stack)
             t_end = time.monotonic()
             now = stack.counters()
-            sampler.sample(stack.node_pids())
+            row_t = sampler.sample(stack.node_pids())
             row = run_figures(k, rep, prev, now, stack.rosout, (t_start, t_end))
             # the ROS logs (ROS_LOG_DIR) and the launch's and per-run nodes' console output
             row["log_bytes"] = dir_bytes(tmp) - dir_bytes(stack.report_dir)
             row["report_dir_bytes"] = dir_bytes(stack.report_dir)
+            row["sample_t_s"] = row_t
             rows.append(row)
-            logs.append(row["log_bytes"])
             prev = now
             warm_t = warm_t if warm_t is not None else round(t_end - t0, 2)
             _print_row(row)
@@ -436,7 +438,11 @@ def _total(rows: list, key: str) -> int | None:
 
 def summarise(rows: list, sampler: Sampler, warm_t, wall_s: float, tmp: str, report_dir: str) -> dict:
     cycles, late, brk = _total(rows, "robot_cycles"), _total(rows, "late_commands"), _total(rows, "braking_replies")
-    rss = {n: [[r[0], r[1]] for r in v] for n, v in sampler.samples.items()}
+    # a node re-run per run is a new process every run, growing while it records: its samples are the one
+    # taken at each run's end (does a run end bigger than the one before?); the whole series is kept apart
+    ends = {r["sample_t_s"] for r in rows}
+    rss = {n: [[r[0], r[1]] for r in v if n not in PER_RUN_NODES or r[0] in ends]
+           for n, v in sampler.samples.items()}
     return {
         "minutes": round(wall_s / 60.0, 2), "runs": len(rows),
         "failed_runs": sum(not r["succeeded"] for r in rows),
@@ -449,6 +455,7 @@ def summarise(rows: list, sampler: Sampler, warm_t, wall_s: float, tmp: str, rep
         "cycle_latency_p99_ms_by_run": [r["cycle_latency_p99_ms"] for r in rows],
         "rss_samples": rss,
         "rss_growth_mb_per_h": {n: fit_mb_per_h(v) for n, v in rss.items()},
+        "per_run_node_rss_samples": {n: [[r[0], r[1]] for r in sampler.samples.get(n, [])] for n in PER_RUN_NODES},
         "fds": sampler.start_end(2, warm_t or 0.0), "threads": sampler.start_end(3, warm_t or 0.0),
         "fd_thread_samples": {n: [[r[0], r[2], r[3]] for r in v] for n, v in sampler.samples.items()},
         "warm_t_s": warm_t,

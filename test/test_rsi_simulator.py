@@ -432,3 +432,15 @@ def test_without_limits_the_robot_does_not_judge_and_says_so(host_sim):
     sim.run(max_cycles=10)
     st = sim.counters()
     assert st["limit_violations"] is None and st["limit_violations_by_joint"] is None
+
+
+def test_round_trip_figures_come_from_a_bounded_histogram(host_sim):
+    # every in-time reply's round trip is counted in a fixed set of bins (a soak of hours neither grows the
+    # robot's memory nor stops counting after a fixed number of cycles)
+    host, sim = host_sim("position", lambda s: (0.0,) * 6)
+    bins = sim._rtt_hist.shape
+    run_until(sim, lambda: sim.stats()["replies_ok"] >= 50)
+    st = sim.stats()
+    assert sim._n_rtt == int(sim._rtt_hist.sum()) == st["replies_ok"]
+    assert 0.0 < st["rtt_p50_ms"] <= st["rtt_p99_ms"] <= st["rtt_max_ms"]
+    assert sim._rtt_hist.shape == bins

@@ -84,6 +84,8 @@ _ANC_SIZE = socket.CMSG_SPACE(_TIMESPEC.size)
 ROBOT_RT_REQUEST = ("SCHED_FIFO", 60)
 #: stock simulator start pose [deg]: the KR6 home pose
 STOCK_START_DEG = KR6_HOME_DEG
+#: reply round-trip histogram: bin width [s] and bins (up to 20 ms; longer ones in the last bin, their max exact)
+RTT_BIN_S, RTT_BINS = 1e-6, 20_000
 
 
 @dataclasses.dataclass
@@ -235,8 +237,11 @@ class RsiSimulator:
         self.min_position_deg = start_deg.copy()
         self.max_position_deg = start_deg.copy()
         self.max_correction_deg = np.zeros(n)
-        self._rtt = np.zeros(200_000)        # reply round trips [s] of this session
+        # reply round trips of this session as a histogram (RTT_BIN_S bins): bounded for a session of
+        # any length (an array of every round trip filled up after 13 min and grew RSS ~7 MB/h until then)
+        self._rtt_hist = np.zeros(RTT_BINS, dtype=np.int64)
         self._n_rtt = 0
+        self._rtt_max = 0.0              # [s], exact
         self._sent_at = None
 
     def restart(self, start_deg: Sequence[float] | None = None) -> None:
@@ -313,11 +318,15 @@ class RsiSimulator:
 
     def _rtt_stats(self) -> dict[str, float]:
         """Round trip state datagram -> matching reply as the robot sees it [ms]."""
-        r = self._rtt[: self._n_rtt] * 1000.0
-        if not len(r):
+        n = self._n_rtt
+        if not n:
             return {"rtt_p50_ms": float("nan"), "rtt_p99_ms": float("nan"), "rtt_max_ms": float("nan")}
-        return {"rtt_p50_ms": float(np.percentile(r, 50)), "rtt_p99_ms": float(np.percentile(r, 99)),
-                "rtt_max_ms": float(r.max())}
+        cum = np.cumsum(self._rtt_hist)
+
+        def pct(q: float) -> float:      # the bin's centre (never above the exact max) [ms]
+            i = int(np.searchsorted(cum, q * n))
+            return 1000.0 * min((i + 0.5) * RTT_BIN_S, self._rtt_max)
+        return {"rtt_p50_ms": pct(0.5), "rtt_p99_ms": pct(0.99), "rtt_max_ms": 1000.0 * self._rtt_max}
 
     # one cycle ----------------------------------------------------------------
     def _stop(self, reason: str) -> None:
@@ -494,9 +503,11 @@ class RsiSimulator:
                     if reply is None:
                         reply = vals
                         wall_late = arrival > wall_deadline
-                        if self._sent_at is not None and self._n_rtt < len(self._rtt):
-                            self._rtt[self._n_rtt] = arrival - self._sent_at
+                        if self._sent_at is not None:
+                            rtt = arrival - self._sent_at
+                            self._rtt_hist[min(max(int(rtt / RTT_BIN_S), 0), RTT_BINS - 1)] += 1
                             self._n_rtt += 1
+                            self._rtt_max = max(self._rtt_max, rtt)
                     else:
                         self.c["duplicate_replies"] += 1
                 elif ipoc <= expected:
