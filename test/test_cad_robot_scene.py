@@ -58,3 +58,24 @@ def test_release_at_the_assembled_pose_passes_the_mates_and_elsewhere_fails():
     sc2.update(T_high, True)
     sc2.update(T_high, False)
     assert sc2.state()["completed"] and not sc2.state()["ok"]
+
+
+def test_camera_base_offset_is_validated():
+    """~camera_base_offset (a calibration error on the base part, for the judge's tests): [dx, dy, dz] m or a clear
+    error naming the launch arg."""
+    import pytest
+
+    from etasl_ros_control.nodes.cad_robot_scene import _camera_base_offset
+
+    class Params:                                   # the one rospy call the function makes
+        def __init__(self, v):
+            self.v = v
+
+        def get_param(self, name, default):
+            assert name == "~camera_base_offset"
+            return default if self.v is None else self.v
+    assert np.array_equal(_camera_base_offset(Params(None)), np.zeros(3))
+    assert np.allclose(_camera_base_offset(Params([0.002, 0, "0"])), [0.002, 0, 0])
+    for bad in ([0.1, 0.1, 0.0], [1.0, 2.0], "x", [float("nan"), 0, 0], {"dx": 0.002}, 0.002):
+        with pytest.raises(ValueError, match="launch arg camera_base_offset"):
+            _camera_base_offset(Params(bad))

@@ -7,15 +7,17 @@ module is the world it works in:
 
 * the reference part stands at ``origin`` (base frame), every moving part at a start pose 0.2 m out
   along its removal direction with a seeded offset and tilt (as ``cad_to_task preview``);
-* ``~scan`` plays the camera: the part poses (exact) as PoseStamped on ``<camera_prefix>/<part>``
-  and, as the pose republisher would, as Pose on ``/<controller>/<part>_frame``;
+* ``~scan`` plays the camera: the part poses (exact; the reference part's plus ``~camera_base_offset``
+  [m], default 0: a calibration error, so a test can give the task a wrong goal) as PoseStamped on
+  ``<camera_prefix>/<part>`` and, as the pose republisher would, as Pose on ``/<controller>/<part>_frame``;
 * the gripper closes on a part when the tool link (forward kinematics of ``/joint_states``, by
   pinocchio on ``/robot_description``) is at that part's grasp frame (5 mm, 0.1 rad): the gripper
   simulator is told where the object is (``/robotiq_2f_simulator/object_position``); while held
   the part moves with the tool; opened, it stays where it was released;
 * the judge: once every moving part is placed, the kinematic check of every mate from the
   released poses (1e-3 m / 1e-2 rad: the robot places, it does not measure), published in
-  ``~state`` (latched JSON: parts, attached part, ``mates`` errors, ``ok``).
+  ``~state`` (latched JSON: parts with their world pose (``position_m``, ``quat_xyzw``), attached part,
+  ``mates`` errors, ``ok``).
 
 Units: m, rad.
 """
@@ -26,6 +28,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from ..rotations import matrix_to_quat
 from .geometry import check_assembly
 from .model import Assembly
 
@@ -100,7 +103,8 @@ class RobotScene:
         done = all(p in self.placed for p in self.asm.moving())
         out = {"assembly": self.asm.name, "attached": self.attached, "placed": list(self.placed),
                "completed": done, "events": list(self.events),
-               "parts": {n: {"position_m": [float(v) for v in T[:3, 3]]} for n, T in self.poses.items()}}
+               "parts": {n: {"position_m": [float(v) for v in T[:3, 3]],
+                             "quat_xyzw": list(matrix_to_quat(T[:3, :3]))} for n, T in self.poses.items()}}
         if done:
             m = self.check()
             out["mates"] = m

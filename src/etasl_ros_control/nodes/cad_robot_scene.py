@@ -18,6 +18,20 @@ def _pose_msg(T: np.ndarray):
     return fill_pose(Pose(), T)
 
 
+def _camera_base_offset(rospy) -> np.ndarray:
+    """``~camera_base_offset`` [m, base frame of the robot]: added to the reported pose of the reference part only
+    (a camera calibration error: the task then places every part off by it; the judge must see that)."""
+    v = rospy.get_param("~camera_base_offset", [0.0, 0.0, 0.0])
+    try:
+        off = np.array([float(x) for x in v], dtype=float)
+    except (TypeError, ValueError):
+        off = np.zeros(0)
+    if off.shape != (3,) or not np.all(np.isfinite(off)) or np.linalg.norm(off) > 0.1:
+        raise ValueError(f"~camera_base_offset must be [dx, dy, dz] in m, finite, under 0.1 m; got {v!r} "
+                         "(the launch arg camera_base_offset, default [0, 0, 0])")
+    return off
+
+
 def _wire(rospy, asm, scene, lock: threading.Lock, st: dict) -> dict:
     """Publishers, the camera service and the joint-state / gripper subscribers; returns the publishers."""
     from geometry_msgs.msg import Pose, PoseStamped
@@ -31,6 +45,7 @@ def _wire(rospy, asm, scene, lock: threading.Lock, st: dict) -> dict:
     controller = rospy.get_param("~controller", "etasl_controller_cmd")
     prefix = rospy.get_param("~camera_prefix", "/camera/parts").rstrip("/")
     frame = rospy.get_param("~frame_id", "base_link")
+    base_offset = _camera_base_offset(rospy)
     cam = {n: rospy.Publisher(f"{prefix}/{n}", PoseStamped, queue_size=5) for n in asm.components}
     inputs = {n: rospy.Publisher(f"/{controller}/{n}_frame", Pose, queue_size=1, latch=True) for n in asm.components}
 
@@ -38,6 +53,7 @@ def _wire(rospy, asm, scene, lock: threading.Lock, st: dict) -> dict:
         stamp = rospy.Time.now()
         with lock:
             ps = {n: T.copy() for n, T in scene.poses.items()}
+        ps[asm.base][:3, 3] += base_offset
         for n, T in ps.items():
             m = PoseStamped()
             m.header.stamp, m.header.frame_id, m.pose = stamp, frame, _pose_msg(T)
