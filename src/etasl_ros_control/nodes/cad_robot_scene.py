@@ -32,7 +32,7 @@ def _camera_base_offset(rospy) -> np.ndarray:
     return off
 
 
-def _wire(rospy, asm, scene, lock: threading.Lock, st: dict) -> dict:
+def _wire(rospy, asm, scene, fk, lock: threading.Lock, st: dict) -> dict:
     """Publishers, the camera service and the joint-state / gripper subscribers; returns the publishers."""
     from geometry_msgs.msg import Pose, PoseStamped
     from sensor_msgs.msg import JointState
@@ -68,7 +68,12 @@ def _wire(rospy, asm, scene, lock: threading.Lock, st: dict) -> dict:
 
     def on_gripper(m) -> None:
         with lock:
-            st["closed"] = gripper_closed(m.gACT, m.gPR, m.gOBJ, 128, st["closed"])
+            closed = gripper_closed(m.gACT, m.gPR, m.gOBJ, 128, st["closed"])
+            if closed != st["closed"] and st["q"] is not None:
+                # the fingers close / open now: catch or let go of the part with the tool where it is now, not at
+                # the scene loop's next tick (up to 20 ms later the sequence has the tool lifting: 0.3 mm at 3 m/s^2)
+                scene.update(fk(st["names"], st["q"]), closed)
+            st["closed"] = closed
     rospy.Subscriber("/joint_states", JointState, on_js, queue_size=5)
     rospy.Subscriber("/Robotiq2FGripperRobotInput", Robotiq2FGripper_robot_input, on_gripper, queue_size=5)
     rospy.Service("~scan", Trigger, on_scan)
@@ -130,5 +135,5 @@ def main() -> None:
     fk = _ToolFk(urdf, tool, rospy.get_param("~base_link", ""))
     lock = threading.Lock()
     st = {"names": None, "q": None, "closed": False}
-    pubs = _wire(rospy, asm, scene, lock, st)
+    pubs = _wire(rospy, asm, scene, fk, lock, st)
     _run(rospy, asm, scene, fk, lock, st, pubs)
