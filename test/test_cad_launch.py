@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -18,7 +19,8 @@ from conftest import ROS_AVAILABLE, free_port
 from etasl_ros_control.launching import isolated_ros_env, run_launch, stop_process_group
 
 pytestmark = pytest.mark.skipif(not ROS_AVAILABLE, reason="ROS workspace not sourced (run via make test)")
-CAD = Path(__file__).resolve().parents[1] / "config" / "cad"
+REPO = Path(__file__).resolve().parents[1]
+CAD = REPO / "config" / "cad"
 
 
 @pytest.mark.timeout(300)
@@ -95,22 +97,42 @@ def test_cad_assembly_launch_box_corner_on_ur5e(tmp_path):
     assert scene["events"] == ["attach box", "release box"] and scene["completed"] and scene["ok"], scene
 
 
-@pytest.mark.timeout(400)
+@pytest.mark.timeout(480)
 @pytest.mark.parametrize("robot", ["ur5e", "kr6"])
 def test_cad_assembly_launch_multi_part_step_on_a_robot(tmp_path, robot):
     """A STEP assembly of four parts (base, two pins, a lid located by them) in robot mode: cad_to_task plans the
     order (base -> pin1 -> pin2 -> lid), the robot picks each part from its start pose with the Robotiq and
-    inserts it along the reversed removal direction; the scene judges every mate from the released poses."""
-    port = free_port()
-    result = tmp_path / "result.json"
-    run_launch("cad_assembly.launch",
-               [f"robot:={robot}", f"mates:={CAD / 'pins_lid.step'}", f"task_file:={tmp_path / 'task.py'}",
-                "exit_on_done:=true", f"result_file:={result}", f"gripper_port:={free_port()}"],
-               port, isolated_ros_env(port, str(tmp_path / "ros")), timeout_s=360)
-    assert result.exists(), "the sequence wrote no result"
-    res = json.loads(result.read_text())
+    inserts it along the reversed removal direction; the scene judges every mate from the released poses, and
+    the bench's judge (cad.sim_launch, the runner of bench/cad_step.py) every part's pose against its CAD pose."""
+    from etasl_ros_control.cad.pipeline import import_assembly
+    from etasl_ros_control.cad.sim_launch import run_assembly_sim
+    im = import_assembly(str(CAD / "pins_lid.step"))
+    r = run_assembly_sim(im, str(CAD / "pins_lid.step"), robot, tmp_path, timeout_s=400)
+    res = json.loads((tmp_path / "result.json").read_text())
     assert res["outcome"] == "succeeded", res["reason"]
     picks = [s for s in res["steps"] if s.endswith("_PICK")]
     assert picks == ["PIN1_PICK", "PIN2_PICK", "LID_PICK"], res["steps"]
     scene = res["scene"]
     assert scene["completed"] and scene["ok"], scene
+    assert r["success_sim"] is True, r["reason"]
+    assert (r["parts_asked"], r["parts_released"], r["parts_placed"]) == (3, 3, 3)
+
+
+@pytest.mark.timeout(600)
+def test_bench_cad_step_sim_judge_fails_a_wrong_goal(tmp_path):
+    """bench/cad_step.py on the real path with the camera 2 mm off on the base part: the generated task's goal is
+    wrong by that, the task and the sequence complete (they cannot tell), and the bench's judge (the scene's poses
+    against the CAD poses) gives success_sim false, every part released and none placed."""
+    out = tmp_path / "bench.json"
+    p = subprocess.run([sys.executable, str(REPO / "bench" / "cad_step.py"), "--assemblies-only", "--only",
+                        "pins_lid", "--robots", "ur5e", "--camera-base-offset", "0.002,0,0", "--out", str(out)],
+                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=560)
+    assert p.returncode == 0, p.stdout[-3000:]
+    a = json.loads(out.read_text())["assemblies"]["pins_lid"]
+    r = a["sim"]["ur5e"]
+    assert r["outcome"] == "succeeded", r["reason"]                 # the task believed its goal
+    assert a["success_sim"] is False and r["success_sim"] is False
+    assert (r["parts_asked"], r["parts_released"], r["parts_placed"]) == (3, 3, 0), r
+    for part, e in r["parts"].items():                              # off by the calibration error, not by chance
+        assert abs(e["position_error_m"] - 0.002) < 2e-4, (part, e)
+    assert "not placed within the task's tolerances" in r["reason"] and "pin1 (" in r["reason"]
