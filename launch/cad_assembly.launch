@@ -39,6 +39,7 @@
   <arg name="q0" doc="scene:=robot: integrator start pose [rad], 'a,b,c' ('' = the integrator's default)"
        default="$(eval {'kr6': '0,-1.5707963267948966,1.5707963267948966,0,1.5707963267948966,0', 'ur5e': '0,-1.5707963267948966,1.5707963267948966,-1.5707963267948966,-1.5707963267948966,0'}[arg('preset')] if arg('urdf') == arg('preset_urdf') else '')"/>
   <arg name="origin" default="[0.45, 0.0, 0.05]" doc="scene:=robot: where the reference part stands [m, base frame]"/>
+  <arg name="origin_yaw" default="auto" doc="scene:=robot: the reference part's yaw about z [rad], or auto: the first of 0, pi/2, -pi/2, pi with no part inserted towards the robot (more than 45 deg)"/>
   <arg name="camera_base_offset" default="[0.0, 0.0, 0.0]" doc="scene:=robot: [m] added to the camera's pose of the reference part (a calibration error: every part is then placed off by it, and the scene's judge must see it)"/>
   <arg name="seed_free" default="1" doc="scene:=free: seed of the parts' start poses"/>
   <arg name="hardware" default="integrator" doc="integrator (real-time paced; the reliable choice on a shared machine) or kuka_rsi (RSI simulator behind the driver)"/>
@@ -193,6 +194,7 @@ etasl_controller_cmd:
     <param name="mates" value="$(arg mates)"/>
     <rosparam param="origin" subst_value="true">$(arg origin)</rosparam>
     <rosparam param="camera_base_offset" subst_value="true">$(arg camera_base_offset)</rosparam>
+    <param name="origin_yaw" value="$(arg origin_yaw)" type="str"/>
     <param name="seed" value="$(arg seed_free)"/>
     <param name="tool_link" value="$(arg tool_link)"/>
     <param name="base_link" value="$(arg base_link)"/>

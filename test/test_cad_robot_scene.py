@@ -79,3 +79,16 @@ def test_camera_base_offset_is_validated():
     for bad in ([0.1, 0.1, 0.0], [1.0, 2.0], "x", [float("nan"), 0, 0], {"dx": 0.002}, 0.002):
         with pytest.raises(ValueError, match="launch arg camera_base_offset"):
             _camera_base_offset(Params(bad))
+
+
+def test_the_fixture_is_turned_so_no_part_goes_in_towards_the_robot():
+    """origin_yaw auto: lug_hinge's pin (inserted along -x, towards the robot at yaw 0) gets pi/2; assemblies put
+    together from above, and box_corner's diagonal, keep 0."""
+    import math
+
+    from etasl_ros_control.cad.pipeline import import_assembly
+    from etasl_ros_control.cad.robot_scene import reachable_yaw
+    cad = BOX.parent
+    for name, want in (("lug_hinge.step", math.pi / 2), ("pins_lid.step", 0.0), ("box_corner.mates.yaml", 0.0)):
+        im = import_assembly(str(cad / name))
+        assert reachable_yaw(im.asm, {p: d.insertion for p, d in im.directions.items()}) == want, name

@@ -5,8 +5,9 @@
 (control node, eTaSL controller, the cad sequence, the Robotiq gripper simulator and driver); this
 module is the world it works in:
 
-* the reference part stands at ``origin`` (base frame), every moving part at a start pose 0.2 m out
-  along its removal direction with a seeded offset and tilt (as ``cad_to_task preview``);
+* the reference part stands at ``origin`` (base frame) turned by ``~origin_yaw`` about z (``auto``, the
+  default: :func:`reachable_yaw`, no part inserted towards the robot), every moving part at a start pose
+  0.2 m out along its removal direction with a seeded offset and tilt (as ``cad_to_task preview``);
 * ``~scan`` plays the camera: the part poses (exact; the reference part's plus ``~camera_base_offset``
   [m], default 0: a calibration error, so a test can give the task a wrong goal) as PoseStamped on
   ``<camera_prefix>/<part>`` and, as the pose republisher would, as Pose on ``/<controller>/<part>_frame``;
@@ -32,7 +33,7 @@ from ..rotations import matrix_to_quat
 from .geometry import check_assembly
 from .model import Assembly
 
-__all__ = ["RobotScene"]
+__all__ = ["RobotScene", "reachable_yaw"]
 
 #: grasp capture: position [m] and angle [rad] of the tool from the part's grasp frame
 GRASP_TOL = (0.005, 0.1)
@@ -110,6 +111,28 @@ class RobotScene:
             out["mates"] = m
             out["ok"] = all(e["linear_m"] <= PLACE_TOL[0] and e["angular_rad"] <= PLACE_TOL[1] for e in m.values())
         return out
+
+
+#: candidate yaws of the reference part about the robot's z [rad], in the order tried
+_YAWS = (0.0, math.pi / 2, -math.pi / 2, math.pi)
+
+
+def reachable_yaw(asm: Assembly, insertion: dict[str, np.ndarray], limit: float = -0.7) -> float:
+    """Yaw [rad] of the reference part about the robot base's z (the first of 0, pi/2, -pi/2, pi that fits) so that
+    no part is inserted towards the robot: x of every insertion direction (robot base frame) above ``limit`` (more
+    than 45 deg towards the robot; box_corner's -(1, 1, 1)/sqrt 3 is not).
+
+    ``insertion``: per moving part its insertion direction in the assembly frame. An arm pushing a part back towards
+    its own base reaches past the part to the edge of its workspace (lug_hinge's pin along -x at yaw 0: the pin's pick
+    approach timed out on the KR6 and the UR5e, one run each); turning the fixture is a cell layout choice.
+    """
+    R_base = asm.components[asm.base].T_asm_comp[:3, :3].T
+    for yaw in _YAWS:
+        c, s = math.cos(yaw), math.sin(yaw)
+        Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        if all(float((Rz @ R_base @ np.asarray(d, float))[0]) > limit for d in insertion.values()):
+            return yaw
+    return 0.0
 
 
 class _ToolFk:

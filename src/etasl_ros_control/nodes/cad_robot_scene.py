@@ -32,6 +32,21 @@ def _camera_base_offset(rospy) -> np.ndarray:
     return off
 
 
+def _origin_yaw(rospy, asm, dirs) -> float:
+    """``~origin_yaw`` [rad] about the robot base's z, or ``auto`` (default): no part inserted towards the robot."""
+    from ..cad.robot_scene import reachable_yaw
+    v = rospy.get_param("~origin_yaw", "auto")
+    if v == "auto":
+        return reachable_yaw(asm, {p: d.insertion for p, d in dirs.items()})
+    try:
+        yaw = float(v)
+    except (TypeError, ValueError):
+        yaw = math.nan
+    if not math.isfinite(yaw):
+        raise ValueError(f"~origin_yaw must be an angle in rad or 'auto'; got {v!r} (the launch arg origin_yaw)")
+    return yaw
+
+
 def _wire(rospy, asm, scene, fk, lock: threading.Lock, st: dict) -> dict:
     """Publishers, the camera service and the joint-state / gripper subscribers; returns the publishers."""
     from geometry_msgs.msg import Pose, PoseStamped
@@ -126,6 +141,9 @@ def main() -> None:
     asm, dirs = im.asm, im.directions
     W = np.eye(4)
     W[:3, 3] = rospy.get_param("~origin", [0.45, 0.0, 0.05])
+    yaw = _origin_yaw(rospy, asm, dirs)
+    W[:2, :2] = [[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]]
+    rospy.loginfo("cad_robot_scene: reference part '%s' at %s, yaw %.4f rad", asm.base, list(W[:3, 3]), yaw)
     Tb_inv = np.linalg.inv(asm.components[asm.base].T_asm_comp)
     poses = {asm.base: W @ Tb_inv @ asm.components[asm.base].T_asm_comp}
     poses.update(start_poses(asm, dirs, W, int(rospy.get_param("~seed", 1))))
