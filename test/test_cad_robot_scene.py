@@ -58,3 +58,37 @@ def test_release_at_the_assembled_pose_passes_the_mates_and_elsewhere_fails():
     sc2.update(T_high, True)
     sc2.update(T_high, False)
     assert sc2.state()["completed"] and not sc2.state()["ok"]
+
+
+def test_camera_base_offset_is_validated():
+    """~camera_base_offset (a calibration error on the base part, for the judge's tests): [dx, dy, dz] m or a clear
+    error naming the launch arg."""
+    import pytest
+
+    from etasl_ros_control.nodes.cad_robot_scene import _camera_base_offset
+
+    class Params:                                   # the one rospy call the function makes
+        def __init__(self, v):
+            self.v = v
+
+        def get_param(self, name, default):
+            assert name == "~camera_base_offset"
+            return default if self.v is None else self.v
+    assert np.array_equal(_camera_base_offset(Params(None)), np.zeros(3))
+    assert np.allclose(_camera_base_offset(Params([0.002, 0, "0"])), [0.002, 0, 0])
+    for bad in ([0.1, 0.1, 0.0], [1.0, 2.0], "x", [float("nan"), 0, 0], {"dx": 0.002}, 0.002):
+        with pytest.raises(ValueError, match="launch arg camera_base_offset"):
+            _camera_base_offset(Params(bad))
+
+
+def test_the_fixture_is_turned_so_no_part_goes_in_towards_the_robot():
+    """origin_yaw auto: lug_hinge's pin (inserted along -x, towards the robot at yaw 0) gets pi/2; assemblies put
+    together from above, and box_corner's diagonal, keep 0."""
+    import math
+
+    from etasl_ros_control.cad.pipeline import import_assembly
+    from etasl_ros_control.cad.robot_scene import reachable_yaw
+    cad = BOX.parent
+    for name, want in (("lug_hinge.step", math.pi / 2), ("pins_lid.step", 0.0), ("box_corner.mates.yaml", 0.0)):
+        im = import_assembly(str(cad / name))
+        assert reachable_yaw(im.asm, {p: d.insertion for p, d in im.directions.items()}) == want, name

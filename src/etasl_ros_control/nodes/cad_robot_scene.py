@@ -18,7 +18,36 @@ def _pose_msg(T: np.ndarray):
     return fill_pose(Pose(), T)
 
 
-def _wire(rospy, asm, scene, lock: threading.Lock, st: dict) -> dict:
+def _camera_base_offset(rospy) -> np.ndarray:
+    """``~camera_base_offset`` [m, base frame of the robot]: added to the reported pose of the reference part only
+    (a camera calibration error: the task then places every part off by it; the judge must see that)."""
+    v = rospy.get_param("~camera_base_offset", [0.0, 0.0, 0.0])
+    try:
+        off = np.array([float(x) for x in v], dtype=float)
+    except (TypeError, ValueError):
+        off = np.zeros(0)
+    if off.shape != (3,) or not np.all(np.isfinite(off)) or np.linalg.norm(off) > 0.1:
+        raise ValueError(f"~camera_base_offset must be [dx, dy, dz] in m, finite, under 0.1 m; got {v!r} "
+                         "(the launch arg camera_base_offset, default [0, 0, 0])")
+    return off
+
+
+def _origin_yaw(rospy, asm, dirs) -> float:
+    """``~origin_yaw`` [rad] about the robot base's z, or ``auto`` (default): no part inserted towards the robot."""
+    from ..cad.robot_scene import reachable_yaw
+    v = rospy.get_param("~origin_yaw", "auto")
+    if v == "auto":
+        return reachable_yaw(asm, {p: d.insertion for p, d in dirs.items()})
+    try:
+        yaw = float(v)
+    except (TypeError, ValueError):
+        yaw = math.nan
+    if not math.isfinite(yaw):
+        raise ValueError(f"~origin_yaw must be an angle in rad or 'auto'; got {v!r} (the launch arg origin_yaw)")
+    return yaw
+
+
+def _wire(rospy, asm, scene, fk, lock: threading.Lock, st: dict) -> dict:
     """Publishers, the camera service and the joint-state / gripper subscribers; returns the publishers."""
     from geometry_msgs.msg import Pose, PoseStamped
     from sensor_msgs.msg import JointState
@@ -31,6 +60,7 @@ def _wire(rospy, asm, scene, lock: threading.Lock, st: dict) -> dict:
     controller = rospy.get_param("~controller", "etasl_controller_cmd")
     prefix = rospy.get_param("~camera_prefix", "/camera/parts").rstrip("/")
     frame = rospy.get_param("~frame_id", "base_link")
+    base_offset = _camera_base_offset(rospy)
     cam = {n: rospy.Publisher(f"{prefix}/{n}", PoseStamped, queue_size=5) for n in asm.components}
     inputs = {n: rospy.Publisher(f"/{controller}/{n}_frame", Pose, queue_size=1, latch=True) for n in asm.components}
 
@@ -38,6 +68,7 @@ def _wire(rospy, asm, scene, lock: threading.Lock, st: dict) -> dict:
         stamp = rospy.Time.now()
         with lock:
             ps = {n: T.copy() for n, T in scene.poses.items()}
+        ps[asm.base][:3, 3] += base_offset
         for n, T in ps.items():
             m = PoseStamped()
             m.header.stamp, m.header.frame_id, m.pose = stamp, frame, _pose_msg(T)
@@ -52,7 +83,12 @@ def _wire(rospy, asm, scene, lock: threading.Lock, st: dict) -> dict:
 
     def on_gripper(m) -> None:
         with lock:
-            st["closed"] = gripper_closed(m.gACT, m.gPR, m.gOBJ, 128, st["closed"])
+            closed = gripper_closed(m.gACT, m.gPR, m.gOBJ, 128, st["closed"])
+            if closed != st["closed"] and st["q"] is not None:
+                # the fingers close / open now: catch or let go of the part with the tool where it is now, not at
+                # the scene loop's next tick (up to 20 ms later the sequence has the tool lifting: 0.3 mm at 3 m/s^2)
+                scene.update(fk(st["names"], st["q"]), closed)
+            st["closed"] = closed
     rospy.Subscriber("/joint_states", JointState, on_js, queue_size=5)
     rospy.Subscriber("/Robotiq2FGripperRobotInput", Robotiq2FGripper_robot_input, on_gripper, queue_size=5)
     rospy.Service("~scan", Trigger, on_scan)
@@ -105,6 +141,9 @@ def main() -> None:
     asm, dirs = im.asm, im.directions
     W = np.eye(4)
     W[:3, 3] = rospy.get_param("~origin", [0.45, 0.0, 0.05])
+    yaw = _origin_yaw(rospy, asm, dirs)
+    W[:2, :2] = [[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]]
+    rospy.loginfo("cad_robot_scene: reference part '%s' at %s, yaw %.4f rad", asm.base, list(W[:3, 3]), yaw)
     Tb_inv = np.linalg.inv(asm.components[asm.base].T_asm_comp)
     poses = {asm.base: W @ Tb_inv @ asm.components[asm.base].T_asm_comp}
     poses.update(start_poses(asm, dirs, W, int(rospy.get_param("~seed", 1))))
@@ -114,5 +153,5 @@ def main() -> None:
     fk = _ToolFk(urdf, tool, rospy.get_param("~base_link", ""))
     lock = threading.Lock()
     st = {"names": None, "q": None, "closed": False}
-    pubs = _wire(rospy, asm, scene, lock, st)
+    pubs = _wire(rospy, asm, scene, fk, lock, st)
     _run(rospy, asm, scene, fk, lock, st, pubs)
