@@ -160,15 +160,21 @@ def test_the_fingers_touch_the_peg_after_the_close_in_came_to_rest(one_peg_run):
     assert np.linalg.norm(tip[k, :3] - tip[k_late, :3]) < 1e-5      # [m]; the depth tolerance is 1 mm
 
 
-def test_a_close_that_would_touch_a_moving_peg_aborts_naming_it():
-    # the close sent 0.2 m before the grasp pose: the fingers would reach the peg while the tool still moves
+@pytest.mark.parametrize("close_radius_m, reason", [
+    # the close sent 80 mm before the grasp pose: the fingers reach the peg while the tool still moves
+    (0.08, "the fingers touched peg 1 before the close-in reached the grasp pose"),
+    # 200 mm before: the stroke ends before the peg is between the fingers, they close on nothing
+    (0.2, "gripper closed without an object (gOBJ 3)"),
+])
+def test_a_close_sent_too_early_aborts_naming_what_the_fingers_met(close_radius_m, reason):
     from etasl_ros_control.solver import SolverConfig
-    tp = {"n_pegs": 1, "close_radius": 0.2, "pickup_height": 0.2}
+    tp = {"n_pegs": 1, "close_radius": close_radius_m, "pickup_height": 0.2}
     solver, limits = make_solver(tp, DT, SolverConfig(codegen=False))
     res = OfflinePegRun(OfflineConfig(n_pegs=1, noise=False, seed=3, record=False, task_params=tp),
                         solver, limits).run()
     assert not res["succeeded"]
-    assert res["abort_reason"].startswith("the fingers touched peg 1 before the close-in reached the grasp pose")
+    assert res["abort_reason"].startswith(reason), res["abort_reason"]
+
 
 def test_jittered_host_stamps_are_regularised_to_the_robot_period():
     vmax, amax = np.array([2.0, 1.5]), np.array([8.0, 6.0])

@@ -158,6 +158,7 @@ def test_peg_missing_from_the_rack_aborts_at_the_grasp(solver_limits):
     run.scene.scan = stale_scan
     res = run.run()
     assert not res["succeeded"]
-    assert res["abort_reason"] == "gripper closed without an object"
+    # the gripper closes on nothing (gOBJ 3), not on the peg the sequence meant to pick
+    assert res["abort_reason"].startswith("gripper closed without an object"), res["abort_reason"]
     assert np.all(np.abs(run.rec.qdot[-1]) < 1e-6)
     assert res["limit_violations"] == 0

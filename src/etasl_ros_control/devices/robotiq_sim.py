@@ -22,7 +22,9 @@ import select
 import threading
 import time
 import tty
-from typing import Callable, Optional
+from typing import Callable, Mapping, Optional
+
+import numpy as np
 
 from etasl_ros_control.devices.robotiq import (
     NUM_REGISTERS, GripperCommand, GripperStatus, pack_status, unpack_command)
@@ -43,6 +45,26 @@ STROKE_MM = 85.0
 def contact_counts(diameter_m: float, stroke_mm: float = STROKE_MM) -> float:
     """Finger position [counts 0..255] at which an object of width ``diameter_m`` [m] is touched."""
     return float(min(max((stroke_mm - diameter_m * 1e3) / stroke_mm * 255.0, 0.0), 255.0))
+
+
+def object_between_fingers(pegs: Mapping[str, Mapping], T_base_tip: np.ndarray, lateral_tolerance_m: float,
+                           axial_tolerance_m: float, stroke_mm: float = STROKE_MM) -> float:
+    """Finger position [counts] at which a peg between the open fingers is touched; NaN when none is.
+
+    ``pegs``: the scene state's pegs (``position_m`` in the base frame [m], ``state``, ``diameter_m``);
+    ``T_base_tip``: the gripper's ``peg_tip`` frame (z along the fingers). A peg counts when it is in
+    the rack or held, within ``lateral_tolerance_m`` of the tip's z axis and ``axial_tolerance_m``
+    along it (the layout's grasp tolerances): the gripper sees only what is between its fingers.
+    """
+    z = T_base_tip[:3, 2]
+    for p in pegs.values():
+        if p.get("state") not in ("in_rack", "grasped") or p.get("position_m") is None:
+            continue
+        d = np.asarray(p["position_m"], float) - T_base_tip[:3, 3]
+        ax = float(np.dot(d, z))
+        if np.linalg.norm(d - ax * z) <= lateral_tolerance_m and abs(ax) <= axial_tolerance_m:
+            return contact_counts(float(p.get("diameter_m") or 0.02), stroke_mm)
+    return math.nan
 
 
 def nominal_stroke_time_s(from_counts: float, to_counts: float, rSP: int = 255,

@@ -19,9 +19,7 @@ import json
 import math
 import threading
 
-import numpy as np
-
-from ..devices.robotiq_sim import contact_counts as object_counts  # noqa: F401  (the gripper model's formula)
+from ..devices.robotiq_sim import object_between_fingers
 
 
 def main() -> None:
@@ -72,16 +70,8 @@ def main() -> None:
             q, pegs = st["q"], dict(st["pegs"])
         val = math.nan
         if q is not None:
-            T = kin.fk(q, ("peg_tip",))[0]
-            z = T[:3, 2]
-            for p in pegs.values():
-                if p.get("state") not in ("in_rack", "grasped") or p.get("position_m") is None:
-                    continue
-                d = np.asarray(p["position_m"]) - T[:3, 3]
-                ax = float(np.dot(d, z))
-                if np.linalg.norm(d - ax * z) <= g.lateral_tolerance and abs(ax) <= g.axial_tolerance:
-                    val = object_counts(float(p.get("diameter_m") or 0.02), stroke)
-                    break
+            val = object_between_fingers(pegs, kin.fk(q, ("peg_tip",))[0], g.lateral_tolerance,
+                                         g.axial_tolerance, stroke)
         if last is None or not (val == last or (math.isnan(val) and math.isnan(last))):
             o_pub.publish(Float64(val))
             last = val

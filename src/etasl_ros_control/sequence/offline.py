@@ -7,7 +7,8 @@ velocity saturation (ros_control's VelocityJointSaturationHandle), the scene
 ``peg_tip`` / ``ft_frame`` poses and the gripper state, and feeds the contact
 wrench back to the task's ``netft_data``. The gripper is the Robotiq 2F model
 (:class:`~etasl_ros_control.devices.robotiq_sim.GripperModel`, the gripper simulator's, on the
-simulated clock; it stops on peg i at its diameter); the scene reads its status as the scene
+simulated clock; it stops on the peg between its fingers at its diameter, as sim_bridge's, and
+closes fully on nothing); the scene reads its status as the scene
 simulator does (:func:`~etasl_ros_control.devices.scene_sim.gripper_closed`).
 
 The sequence overlaps as :mod:`.peg` does (docs: README "Cycle time"): the gripper starts closing
@@ -41,6 +42,7 @@ saturation first, positions do not).
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any, Optional
 
 import numpy as np
@@ -53,7 +55,7 @@ from ..task import TaskContext
 from ..paths import package_path
 from ..taskfile import load_task_file
 from ..devices.robotiq import GripperCommand, GripperStatus
-from ..devices.robotiq_sim import GripperModel, contact_counts
+from ..devices.robotiq_sim import GripperModel, contact_counts, object_between_fingers
 from ..devices.scene_sim import gripper_closed
 from .cell_sim import CellRunConfig, CellSim
 from .overlap import RELEASE_CLEAR_COUNTS
@@ -159,6 +161,7 @@ class OfflinePegRun:
         self.abort_reason = ""
         self._scans = -1
         self._tip_p: Optional[np.ndarray] = None
+        self._T_tip: Optional[np.ndarray] = None
         self.contacts, self.search_time, self.search_path = 0, 0.0, 0.0    # per peg (force-guided search)
         self._peg = 1
         self.grip = GripperModel(activation_time_s=0.0, clock=lambda: self.cell.t, object_at=self._object_at)
@@ -191,9 +194,15 @@ class OfflinePegRun:
                 self.solver.set_input(f"peg{i}_frame", T)
 
     def _object_at(self) -> Optional[float]:
-        """Finger position [counts] at which the fingers touch peg ``self._peg`` (the scene's diameter)."""
-        d = self.scene.state()["pegs"].get(f"peg_{self._peg}", {}).get("diameter_m")
-        return contact_counts(float(d)) if d else None
+        """Finger position [counts] at which the fingers touch a peg between them (None: no peg there).
+
+        The same geometry as the ROS path's sim_bridge: the gripper sees the peg at the tool, not the
+        peg the sequence meant to pick."""
+        if self._T_tip is None:
+            return None
+        g = self.layout.grasp
+        c = object_between_fingers(self.scene.state()["pegs"], self._T_tip, g.lateral_tolerance, g.axial_tolerance)
+        return None if math.isnan(c) else c
 
     def _step(self) -> None:
         s, cell = self.solver, self.cell
@@ -204,6 +213,7 @@ class OfflinePegRun:
         cmd, T_tip = cell.step(s)
         self._tq.append((self.t, self.q.copy()))
         self._tip_p = T_tip[:3, 3].copy()
+        self._T_tip = T_tip
         if s.active_groups and any(g.startswith("global.search_") for g in s.active_groups):
             self.search_time += cell.cfg.dt
             if p_before is not None:
