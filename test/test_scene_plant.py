@@ -7,29 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from etasl_ros_control.devices.peg_geometry import load_layout
 from etasl_ros_control.devices.scene_plant import ScenePlant, exact_grasp, parse_peg_numbers
-from etasl_ros_control.devices.scene_sim import ARM_JOINTS, ToolKinematics
+from etasl_ros_control.devices.scene_sim import ARM_JOINTS
 from etasl_ros_control.exceptions import InputError
+from plant_fixtures import kin, layout, q_pick  # noqa: F401  (fixtures)
 
 NAMES = list(ARM_JOINTS)
-
-
-@pytest.fixture(scope="module")
-def kin():
-    return ToolKinematics()
-
-
-@pytest.fixture(scope="module")
-def layout():
-    return load_layout()
-
-
-@pytest.fixture(scope="module")
-def q_pick(kin, layout):
-    q, ok = kin.ik(layout.T_base_peg_in_slot(0))
-    assert ok
-    return list(q)
 
 
 def plant_of(kin, layout, **kw):

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import threading
 
-from .states import ActivateCmd, GripperCommand, WaitForEvent, WaitForHardware, _now, _wall
+from .states import ActivateCmd, GripperCommand, WaitForHardware, _now, _wall
 
 __all__ = ["GripperSend", "PrimedWaitForHardware", "SharedActivateCmd", "RELEASE_CLEAR_COUNTS"]
 
@@ -61,8 +61,12 @@ class SharedActivateCmd(ActivateCmd):
             proxy.close()
 
     def _call(self):
-        """One activate_cmd call; a failure on the shared connection is retried once on a fresh one."""
+        """One activate_cmd call; a failure on the shared connection is retried once on a fresh one.
+
+        The listener's cursor is taken once, before the first try: an event of a first call that got
+        through is kept."""
         import rospy
+        self.listener.mark()
         proxy = self._connect()
         try:
             return proxy(self.command)
@@ -75,24 +79,6 @@ class SharedActivateCmd(ActivateCmd):
         except (rospy.ROSException, rospy.ServiceException):
             self._drop(proxy)
             raise
-
-    def execute(self, ud) -> str:
-        import rospy
-        intr = self._interrupted(ud)
-        if intr:
-            return intr
-        if self.listener.error:
-            return self._abort(ud, f"controller {self.listener.error}")
-        self.listener.mark()            # once: an event of a first call that got through is kept
-        try:
-            resp = self._call()
-        except (rospy.ROSException, rospy.ServiceException) as e:
-            return self._abort(ud, f"activate_cmd '{self.command}' failed: {e}")
-        if not resp.ok:
-            return self._abort(ud, f"activate_cmd '{self.command}' refused by the controller")
-        if not self.events:
-            return "succeeded"
-        return WaitForEvent.execute(self, ud)
 
 
 #: [counts] the fingers opened this far from where they held the peg before a release ends (the 2F-85:

@@ -185,28 +185,36 @@ class ActivateCmd(WaitForEvent):
         self.service, self.command, self.call_timeout_s = service, command, float(call_timeout_s)
         self._proxy = None
 
-    def execute(self, ud) -> str:
+    def _call(self):
+        """One activate_cmd call, the listener's cursor taken just before it; raises rospy's errors."""
         import rospy
         from ..srv import Command
+        try:
+            if self._proxy is None:
+                rospy.wait_for_service(self.service, timeout=self.call_timeout_s)
+                self._proxy = rospy.ServiceProxy(self.service, Command)
+            self.listener.mark()
+            return self._proxy(self.command)
+        except (rospy.ROSException, rospy.ServiceException):
+            self._proxy = None
+            raise
+
+    def execute(self, ud) -> str:
+        import rospy
         intr = self._interrupted(ud)
         if intr:
             return intr
         if self.listener.error:
             return self._abort(ud, f"controller {self.listener.error}")
         try:
-            if self._proxy is None:
-                rospy.wait_for_service(self.service, timeout=self.call_timeout_s)
-                self._proxy = rospy.ServiceProxy(self.service, Command)
-            self.listener.mark()
-            resp = self._proxy(self.command)
+            resp = self._call()
         except (rospy.ROSException, rospy.ServiceException) as e:
-            self._proxy = None
             return self._abort(ud, f"activate_cmd '{self.command}' failed: {e}")
         if not resp.ok:
             return self._abort(ud, f"activate_cmd '{self.command}' refused by the controller")
         if not self.events:
             return "succeeded"
-        return super().execute(ud)
+        return WaitForEvent.execute(self, ud)
 
 
 class GripperCommand(_Base):
