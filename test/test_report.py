@@ -270,6 +270,18 @@ def test_switches_too_late_or_unasked_are_counted_not_dropped():
     assert r["unmatched_log"] == [[5.0, ["d"]]]
 
 
+def test_a_switch_asked_by_a_state_the_sequence_has_already_left_is_the_states():
+    # the overlapped start: MOVE_1 sends +pickup_lineup_1 and moves on to SCAN_1 before active_groups arrives
+    s = SwitchLatencies()
+    s.state(1.0, "MOVE_1")
+    s.state(1.004, "SCAN_1")
+    s.groups(1.03, "global.pickup_lineup_1")
+    s.groups(5.0, "global.pickup_lineup_1 global.d")    # MOVE_1 is used up: nothing asked for d
+    r = s.summary()
+    assert r["sequence"]["n"] == 1 and r["sequence"]["p50"] == pytest.approx(30.0)
+    assert r["unmatched"] == 1 and r["unmatched_log"] == [[5.0, ["d"]]]
+
+
 def test_a_switch_received_before_its_e_event_is_matched_with_it():
     s = SwitchLatencies()
     s.groups(1.0, "global.b")                     # the same cycle's e_event arrives just after

@@ -19,7 +19,7 @@ import numpy as np
 __all__ = ["SwitchLatencies"]
 
 #: sequence states whose activate_cmd moves the robot (their first word, before '_')
-SEQUENCE_PREFIXES = ("LIFT", "RETRACT", "PICKUP", "GO", "STOP")
+SEQUENCE_PREFIXES = ("LIFT", "RETRACT", "PICKUP", "GO", "STOP", "MOVE")
 
 
 def _group(g: str) -> str:
@@ -74,7 +74,10 @@ class SwitchLatencies:
         self._event = (t, payload)
 
     def state(self, t: float, name: str) -> None:
-        self._state = (t, name)
+        """A sequence state entered at ``t``; only one that switches groups is kept (the overlapped sequence
+        leaves MOVE_1 for SCAN_1 as soon as its activate_cmd returns, before active_groups arrives)."""
+        if self._moving((t, name)):
+            self._state = (t, name)
 
     def _over(self, ms: float) -> None:
         self.over_limit += 1
