@@ -25,7 +25,19 @@ second start loads the cache. ``rsi_ipoc_step_1`` / ``rsi_wrong_mode``: the laun
 connected:=false``) against a robot-side simulator started outside it with ``--ipoc-step 1`` (IPOC +1
 per cycle: must succeed) / ``--mode position`` against the velocity-mode host (aborts naming the modes).
 
-Usage: .venv/bin/python bench/faults.py [--only NAME,...] [--skip NAME,...] [--list] [--merge]
+``--pairs`` (issue 27): faults two at a time. Each link fault (``rsi_burst``, ``rsi_robot_restart``,
+``rsi_stray_datagrams``) with each device fault (``camera_jump``, ``netft_silent``, ``gripper_down``), 9 pairs,
+both in one whole ``smach_peg.launch`` run on ``hardware:=kuka_rsi`` (the RSI simulator is the robot and the
+judge): the device fault as its single row injects it (``fault:=``), the link fault by the launch (bursts) or
+by a side process on the launch's master against the running stack (stray datagrams to the host's RSI port;
+the robot's ``/kuka_rsi_simulator/pause`` and ``~restart``). Which fault decides the expected end, and why:
+:func:`pair_plan`. Rows ``{name: "A+B", handled, outcome, sequence_outcome, reason, robot_stopped_within_limits,
+robot_limit_violations, missing_reply_limit_violations, decided_by, expected_outcome, link_at, detail, ...}``
+(robot counts over every RSI session of the robot) go to ``results/bench-faults-pairs.json`` with a summary
+(``all_handled``, ``pairs_handled``, ``robot_limit_violations``, ...); ``--only``/``--skip`` take pair names;
+``results/bench-faults.json`` keeps the single faults.
+
+Usage: .venv/bin/python bench/faults.py [--only NAME,...] [--skip NAME,...] [--list] [--merge] [--pairs]
 (run from a shell with the catkin workspace sourced: ``source .ws/devel/setup.bash``).
 """
 from __future__ import annotations
@@ -41,6 +53,7 @@ import tempfile
 import threading
 import time
 import traceback
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Optional
 
@@ -300,6 +313,41 @@ def external_robot_fault(name: str, flags: list[str], mode: str, outcome: str, r
                (outcome == "succeeded") if ok and outcome == "succeeded" else None if ok else False, detail, rep=rep)
 
 
+@dataclass(frozen=True)
+class Rule:
+    """How a run with a fault must end (the fault rule in a peg sequence): its outcome and its reason, which
+    ``match``es ``reason``: ``equal``, ``prefix`` or ``contains``."""
+    outcome: str
+    reason: str = ""
+    match: str = "equal"
+
+    def matches(self, reason: str) -> bool:
+        reason = reason or ""
+        return {"equal": reason == self.reason, "prefix": reason.startswith(self.reason),
+                "contains": self.reason in reason}[self.match]
+
+
+#: each single fault of the pairs in the peg sequence: the link faults on their own are absorbed (bursts: braking
+#: replies; stray datagrams: dropped) except a lost robot (the controllers abort, restart is explicit); the device
+#: faults as their single rows judge them
+SINGLE_RULES = {
+    "rsi_burst": Rule("succeeded"),
+    "rsi_stray_datagrams": Rule("succeeded"),
+    "rsi_robot_restart": Rule("aborted", "controller error: hardware: ", "prefix"),
+    "camera_jump": Rule("succeeded"),
+    "netft_silent": Rule("aborted", "controller error: input 'netft_data' stale", "prefix"),
+    "gripper_down": Rule("aborted", "gripper fault 0x09 (no communication)", "contains"),
+}
+#: the device faults of the pairs: (their single row's launch args, the sequence state at which they hit)
+DEVICE_FAULTS = {
+    "camera_jump": (["n_pegs:=1", "n_scans:=8", "fault:=camera_jump", "fault_part:=peg_1", "fault_scans:=3"],
+                    "SCAN_1"),
+    "netft_silent": (["n_pegs:=2", "fault:=netft_silent", "fault_at:=INSERTION_LINEUP_1"], "INSERTION_LINEUP_1"),
+    "gripper_down": (["n_pegs:=1", "fault:=gripper_down", "fault_at:=CLOSEIN_1"], "CLOSEIN_1"),
+}
+RSI_BURST_ARGS = ["rsi_burst_length:=5", "rsi_burst_period:=500"]
+
+
 def launch_faults() -> dict[str, Callable[[], dict]]:
     def never(_rep, _got):
         return None
@@ -324,16 +372,13 @@ def launch_faults() -> dict[str, Callable[[], dict]]:
 
     return {
         "gripper_down": lambda: launch_fault(
-            "gripper_down", ["n_pegs:=1", "fault:=gripper_down", "fault_at:=CLOSEIN_1"], "aborted",
-            lambda r: "gripper fault 0x09 (no communication)" in r, never),
+            "gripper_down", DEVICE_FAULTS["gripper_down"][0], "aborted", SINGLE_RULES["gripper_down"].matches, never),
         "netft_silent": lambda: launch_fault(
-            "netft_silent", ["n_pegs:=2", "fault:=netft_silent", "fault_at:=INSERTION_LINEUP_1"], "aborted",
-            lambda r: r.startswith("controller error: input 'netft_data' stale"), never),
+            "netft_silent", DEVICE_FAULTS["netft_silent"][0], "aborted", SINGLE_RULES["netft_silent"].matches, never),
         "stop": lambda: launch_fault(
             "stop", ["n_pegs:=1", "fault:=stop", "fault_at:=INSERT_1"], "aborted", lambda r: r == "stop requested", never),
         "camera_jump": lambda: launch_fault(
-            "camera_jump", ["n_pegs:=1", "n_scans:=8", "fault:=camera_jump", "fault_part:=peg_1", "fault_scans:=3"],
-            "succeeded", lambda r: r == "", succeeded),
+            "camera_jump", DEVICE_FAULTS["camera_jump"][0], "succeeded", SINGLE_RULES["camera_jump"].matches, succeeded),
         "camera_nan": lambda: launch_fault(
             "camera_nan", ["n_pegs:=1", "n_scans:=8", "fault:=camera_nan", "fault_part:=peg_1"], "aborted",
             lambda r: r.startswith("scan: peg_1: only 0 of 8 poses usable"), never),
@@ -341,8 +386,8 @@ def launch_faults() -> dict[str, Callable[[], dict]]:
             "missing_peg", ["n_pegs:=2", "fault:=missing_peg", "missing_pegs:=[2]"], "aborted",
             lambda r: r == "scan: no pose for peg_2", never),
         "rsi_burst": lambda: launch_fault(
-            "rsi_burst", ["n_pegs:=1", "fault:=rsi_burst", "rsi_burst_length:=5", "rsi_burst_period:=500"],
-            "succeeded", lambda r: r == "", succeeded, hardware="kuka_rsi"),
+            "rsi_burst", ["n_pegs:=1", "fault:=rsi_burst", *RSI_BURST_ARGS],
+            "succeeded", SINGLE_RULES["rsi_burst"].matches, succeeded, hardware="kuka_rsi"),
         # the world's judge stops: the sequence aborts naming the scene (never "succeeded" on a frozen world)
         "scene_stall": lambda: launch_fault(
             "scene_stall", ["n_pegs:=1", "fault:=scene_stall", "fault_at:=INSERT_1"], "aborted",
@@ -882,6 +927,262 @@ def cell_faults(master_fn: Callable[[], Master]) -> dict[str, Callable[[], dict]
     }
 
 
+# ---------------------------------------------------------------------------------------- faults two at a time
+LINK_FAULTS = ("rsi_burst", "rsi_robot_restart", "rsi_stray_datagrams")
+PAIRS = tuple(f"{link}+{dev}" for link in LINK_FAULTS for dev in DEVICE_FAULTS)
+#: rsi_robot_restart with a device fault the sequence absorbs: the robot is lost in the first motion after it
+RESTART_AFTER = {"camera_jump": "PICKUP_LINEUP_1"}
+STRAY_DATAGRAMS = 150
+
+
+@dataclass(frozen=True)
+class PairPlan:
+    """One pair: a link fault and a device fault in one ``smach_peg.launch`` run (``hardware:=kuka_rsi``, the
+    RSI simulator as the robot and its judge).
+
+    ``launch_args``: the device fault's single-row args (its ``fault:=``, so the fault injector fires and records
+    it), plus the RSI simulator's bursts for ``rsi_burst``. ``link_at``: when the link fault hits: ``launch``
+    (bursts of 5 datagrams every 500 cycles, the whole run), a sequence state (a side process on the launch's
+    master fires it when the state is entered), or ``abort`` (once the device fault has aborted the run: its
+    ``error:`` on e_event or the written report, whichever first). ``decides``: the fault whose single rule is the
+    pair's ``expected`` outcome and reason (see :func:`pair_plan`)."""
+    name: str
+    link: str
+    device: str
+    launch_args: tuple
+    link_at: str
+    decides: str
+    expected: Rule
+    why: str
+
+
+def pair_plan(name: str) -> PairPlan:
+    """The plan of pair ``"<link>+<device>"``; the expected end follows from the two singles' rules:
+
+    * a link fault the sequence absorbs (``rsi_burst``, ``rsi_stray_datagrams``) with any device fault: the device
+      fault decides (its single rule), the link fault must change nothing: no command-caused robot violation, the
+      stray datagrams dropped and never answered, the bursts braked within the limits. The stray datagrams come
+      at the device fault's state (``SCAN_1`` for the camera: its jumped scans), the bursts all run long.
+    * ``rsi_robot_restart`` + ``camera_jump``: the camera's outliers are rejected (its rule: succeeded), so the
+      lost robot decides: it is lost in the first motion after the jumped scans (``PICKUP_LINEUP_1``) and the run
+      aborts naming the hardware.
+    * ``rsi_robot_restart`` + ``netft_silent`` / ``gripper_down``: both abort. The host declares a silent robot
+      lost after 1 s, the silent F/T input is stale after 1 s and a mute gripper faults after its 1 s timeout:
+      injected at once the reason would be a race, so the device fault goes first and decides, and the robot is
+      lost while the stack brakes / stands after that abort (the F/T's ``error:`` on e_event, or the report once
+      the gripper aborted the sequence); the second fault must not move the robot, the host names it
+      (``error: hardware: ...``), takes the robot's new session and stays stopped (restart is explicit), its
+      services answer.
+    """
+    if name not in PAIRS:
+        raise ValueError(f"unknown pair {name!r}; known: {', '.join(PAIRS)}")
+    link, dev = name.split("+")
+    args = list(DEVICE_FAULTS[dev][0]) + (RSI_BURST_ARGS if link == "rsi_burst" else [])
+    lr, dr = SINGLE_RULES[link], SINGLE_RULES[dev]
+    if link == "rsi_burst":
+        at = "launch"
+    elif link == "rsi_stray_datagrams":
+        at = DEVICE_FAULTS[dev][1]
+    else:
+        at = RESTART_AFTER.get(dev, "abort")
+    if lr.outcome == "succeeded":
+        decides, why = dev, f"{link} is absorbed (its rule: succeeded), so {dev} decides"
+    elif dr.outcome == "succeeded":
+        decides, why = link, f"{dev} is absorbed (its rule: succeeded), so {link} decides"
+    else:
+        decides, why = dev, (f"both abort; {link} is injected once {dev} has aborted the run (at once their 1 s "
+                             f"detections would race), so {dev} decides")
+    return PairPlan(name, link, dev, tuple(args), at, decides, SINGLE_RULES[decides], why)
+
+
+def expand_pairs(only: list[str], skip: set[str]) -> list[str]:
+    """The pairs to run, in ``PAIRS`` order: ``only`` (default every pair) less ``skip``; unknown names raise."""
+    bad = [n for n in list(only) + sorted(skip) if n not in PAIRS]
+    if bad:
+        raise ValueError(f"unknown pair(s) {bad}; known: {', '.join(PAIRS)}")
+    return [n for n in PAIRS if (not only or n in only) and n not in skip]
+
+
+def link_side(spec: dict) -> dict:
+    """The link fault of a pair, in a child process on the launch's master (``--link-side``): waits for
+    ``spec['at']``, injects ``spec['link']`` against the running stack, waits for the run's report, and reads
+    what the robot (``/kuka_rsi_simulator/stats``: every session) and the host (``/etasl_control_node/report``)
+    counted at the end."""
+    import rospy
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+    from std_srvs.srv import Trigger
+
+    from etasl_ros_control.nodes.fault_injector import state_reached
+    rospy.init_node("fault_pair_link", anonymous=True, disable_signals=True)
+    lock = threading.Lock()
+    events: list[str] = []
+    states: list[str] = []
+    qd: dict[str, float] = {"t": 0.0, "speed": math.nan}
+
+    def on_js(m):
+        v = [abs(x) for n, x in zip(m.name, m.velocity) if n in JOINTS]
+        if len(v) == len(JOINTS):
+            with lock:
+                qd.update(t=time.monotonic(), speed=max(v))
+    subs = [rospy.Subscriber("/etasl_controller_cmd/e_event", String, lambda m: events.append(m.data), queue_size=200),
+            rospy.Subscriber("/peg_sequence/state", String, lambda m: states.append(m.data), queue_size=200),
+            rospy.Subscriber("/joint_states", JointState, on_js, queue_size=50)]
+    report_dir = Path(spec["report_dir"])
+
+    def report_written() -> bool:
+        return any(report_dir.glob("*/report.json"))
+
+    def trigger_json(service: str) -> Optional[dict]:
+        try:
+            rospy.wait_for_service(service, timeout=5.0)
+            return json.loads(rospy.ServiceProxy(service, Trigger)().message)
+        except Exception:  # noqa: BLE001 - the caller says what is missing
+            return None
+
+    def call(service: str) -> str:
+        rospy.wait_for_service(service, timeout=5.0)
+        r = rospy.ServiceProxy(service, Trigger)()
+        return r.message if r.success else f"failed: {r.message}"
+
+    def event_after(n: int, pred, timeout: float) -> Optional[str]:
+        return _until(lambda: next((e for e in events[n:] if pred(e)), None), timeout, 0.05)
+
+    link, at = spec["link"], spec["at"]
+    out: dict[str, Any] = {"link": link, "at": at}
+    try:
+        if at == "launch":
+            triggered = True
+        elif at == "abort":
+            triggered = _until(lambda: report_written() or any(e.startswith("error:") for e in events), 180.0)
+        else:
+            triggered = _until(lambda: any(state_reached(m, at) for m in states), 180.0, 0.02)
+        if not triggered:
+            out["error"] = f"never reached {at} (states seen: {sorted(set(' '.join(states).split()))[:12]})"
+        elif link == "rsi_stray_datagrams":
+            from etasl_ros_control.hardware.kuka_rsi.stray import StraySender
+            ipoc = int((trigger_json("/kuka_rsi_simulator/stats") or {}).get("ipoc") or 0)
+            with StraySender(("127.0.0.1", int(spec["rsi_port"]))) as s:
+                for i in range(STRAY_DATAGRAMS):  # the single row's mix, from another port, IPOC 8-16 ms ahead
+                    s.send_kind(("garbage", "truncated", "xml")[i % 3], ipoc=ipoc + 8 + 4 * (i % 3) + 4 * i,
+                                position_deg=(50.0,) * 6)
+                    time.sleep(0.004)
+                time.sleep(0.2)
+                out.update(stray_sent=s.sent, stray_replies=s.replies(), stray_plausible_ipoc=ipoc > 0)
+        elif link == "rsi_robot_restart":
+            n = len(events)
+            out["paused"] = call("/kuka_rsi_simulator/pause")
+            # a running controller aborts with 'error: hardware: ...'; one that stands already stopped or aborted
+            # (the device fault's abort) is told 'hardware: lost: ...'
+            out["lost_event"] = event_after(n, lambda e: e.startswith(("error: hardware:", "hardware: lost:")), 15.0)
+            out["restarted"] = call("/kuka_rsi_simulator/restart")
+            out["reconnected_event"] = event_after(n, lambda e: e == "hardware: reconnected", 20.0)
+        _until(report_written, 180.0, 0.5)
+        out["report_written"] = report_written()
+        if link == "rsi_robot_restart" and "error" not in out:
+            from etasl_ros_control.srv import ListControllers
+            rospy.wait_for_service("/controller_manager/list_controllers", timeout=10)
+            # the robot's new session is taken; nothing moves until an explicit restart (1 s of /joint_states)
+            _until(lambda: time.monotonic() - qd["t"] < 0.1, 5.0, 0.05)
+            t0, top = time.monotonic(), 0.0
+            while time.monotonic() - t0 < 1.0:
+                with lock:
+                    if time.monotonic() - qd["t"] < 0.1:
+                        top = max(top, qd["speed"])
+                time.sleep(0.02)
+            out["speed_after_restart"] = top if time.monotonic() - qd["t"] < 0.5 else None
+            out["controllers_after_restart"] = {c.name: c.state for c in rospy.ServiceProxy(
+                "/controller_manager/list_controllers", ListControllers)().controller}
+        out["host"] = trigger_json("/etasl_control_node/report")
+        out["robot"] = trigger_json("/kuka_rsi_simulator/stats")
+        out["events"] = [e for e in events if e.startswith(("error:", "hardware:"))][:20]
+    except Exception as e:  # noqa: BLE001 - the row says what broke
+        out["error"] = f"{type(e).__name__}: {e}"
+    finally:
+        for sub in subs:
+            sub.unregister()
+    return out
+
+
+def pair_during(plan: PairPlan, timeout_s: float = 300.0):
+    """during(): :func:`link_side` in a child process on the launch's master (this process may belong to another)."""
+    def during(env: dict) -> dict:
+        spec = {"link": plan.link, "at": plan.link_at, "report_dir": env["REPORT_DIR"], "rsi_port": env["RSI_PORT"]}
+        try:
+            r = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--link-side", json.dumps(spec)],
+                               env=env, capture_output=True, text=True, timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            return {"error": f"the link side did not end within {timeout_s:.0f} s"}
+        try:
+            return json.loads(r.stdout.strip().splitlines()[-1])
+        except (ValueError, IndexError):
+            return {"error": f"the link side printed no result (exit {r.returncode}): {r.stderr.strip()[-300:]}"}
+    return during
+
+
+def link_evidence(plan: PairPlan, rep: dict, side: dict) -> tuple[bool, str]:
+    """Whether the link fault hit the run, by what the stack and the robot counted; and what they counted."""
+    robot = side.get("robot") or {}
+    host = (side.get("host") or {}).get("hw_counters") or rep.get("rsi_counters") or {}
+    if plan.link == "rsi_burst":
+        dropped = robot.get("dropped")
+        return isinstance(dropped, int) and dropped > 0, f"robot dropped {dropped} datagrams in bursts"
+    if plan.link == "rsi_stray_datagrams":
+        foreign = int(host.get("foreign_datagrams", 0) or 0)
+        ok = side.get("stray_sent") == STRAY_DATAGRAMS and side.get("stray_replies") == 0 and \
+            foreign >= STRAY_DATAGRAMS
+        return ok, (f"at {plan.link_at}: {side.get('stray_sent')} stray datagrams, foreign_datagrams {foreign}, "
+                    f"replies to the stray socket {side.get('stray_replies')}")
+    ctl = side.get("controllers_after_restart") or {}
+    speed = side.get("speed_after_restart")
+    stayed = bool(ctl) and all(st != "running" for n, st in ctl.items() if n != "joint_state_controller")
+    ok = bool(side.get("lost_event")) and side.get("reconnected_event") == "hardware: reconnected" and stayed and \
+        isinstance(speed, (int, float)) and speed <= STILL and side.get("host") is not None and \
+        robot.get("sessions") == 2
+    return ok, (f"at {plan.link_at}: lost '{side.get('lost_event')}', then '{side.get('reconnected_event')}', "
+                f"controllers {ctl}, |qdot| after {speed}, robot sessions {robot.get('sessions')}, host report "
+                f"{'answers' if side.get('host') is not None else 'MISSING'}")
+
+
+def judge_pair(plan: PairPlan, rep: Optional[dict], side: Optional[dict]) -> dict:
+    """A pair's row: the run ends as ``plan.expected`` (outcome and reason), the device fault recorded by the
+    fault injector, the link fault seen by the stack (:func:`link_evidence`), the robot at rest within its limits;
+    the robot's counts (every session) are the violations; ``decided_by`` names the deciding fault."""
+    side = side or {}
+    if rep is None:
+        r = row(plan.name, False, "no report", False, None, None, False,
+                f"the run wrote no report.json; {side.get('error', '')}")
+    else:
+        by = (side.get("robot") or {}).get("limit_violations_by_cause")
+        cmd_v, miss_v = (by.get("command"), by.get("missing_reply")) if isinstance(by, dict) else _robot_counts(rep)
+        injected = {f.get("fault") for f in rep.get("faults_injected") or []}
+        reason = rep.get("reason", "") or ""
+        ok = rep.get("outcome") == plan.expected.outcome and plan.expected.matches(reason)
+        if plan.expected.outcome == "succeeded":
+            ok = ok and rep.get("inserted") == rep.get("pegs_asked")
+        link_ok, link_detail = link_evidence(plan, rep, side)
+        stopped = _stopped_within_limits(rep)
+        if plan.link == "rsi_robot_restart":      # and still at rest within the limits after the new session
+            pos = ((side.get("robot") or {}).get("limit_violations_by_kind") or {}).get("position")
+            speed = side.get("speed_after_restart")
+            stopped = stopped and isinstance(speed, (int, float)) and speed <= STILL and pos == 0
+        handled = ok and injected == {plan.device} and link_ok and "error" not in side
+        detail = (f"expected {plan.expected.outcome} ({plan.decides} decides); outcome {rep.get('outcome')}, "
+                  f"reason '{reason}'; {plan.device} injected {plan.device in injected}; {link_detail}"
+                  + (f"; {side['error']}" if "error" in side else ""))
+        r = row(plan.name, handled, rep.get("outcome", ""), stopped, cmd_v, miss_v,
+                (rep.get("outcome") == "succeeded") if plan.expected.outcome == "succeeded" else None, detail,
+                rep=rep)
+    r.update(decided_by=plan.decides, expected_outcome=plan.expected.outcome, link_at=plan.link_at, why=plan.why)
+    return r
+
+
+def pair_fault(name: str) -> dict:
+    plan = pair_plan(name)
+    rep, side = run_peg(*plan.launch_args, hardware="kuka_rsi", timeout_s=300, during=pair_during(plan))
+    return judge_pair(plan, rep, side)
+
+
 ORDER = ("rsi_stray_datagrams", "rsi_ipoc_jump", "rsi_robot_restart", "rsi_robot_absent", "netft_error_bits",
          "netft_silence_then_recovery", "activate_cmd_oversize", "nan_target_flood", "absurd_target",
          "unreachable_target", "gripper_down", "netft_silent", "camera_jump", "camera_nan", "missing_peg", "stop",
@@ -894,20 +1195,86 @@ def _steal() -> tuple[int, int]:
     return f[7], sum(f[:8])
 
 
+DEFAULT_OUT = str(ROOT / "results" / "bench-faults.json")
+
+
+def pair_summary(rows: list[dict]) -> dict[str, Any]:
+    """The totals of pair rows: all handled; command-caused and missing-reply robot violations (null when any
+    row's is unmeasured, never 0 for it); every row stopped within the limits."""
+    def total(k):
+        return sum(r[k] for r in rows) if rows and all(isinstance(r.get(k), int) for r in rows) else None
+    return {"all_handled": bool(rows) and all(r["handled"] for r in rows), "pairs_handled": sum(r["handled"] for r in rows),
+            "pairs_run": len(rows), "robot_limit_violations": total("robot_limit_violations"),
+            "missing_reply_limit_violations": total("missing_reply_limit_violations"),
+            "all_stopped_within_limits": bool(rows) and all(r["robot_stopped_within_limits"] for r in rows)}
+
+
+def main_pairs(only: list[str], skip: set[str], out_path: str, merge: bool) -> int:
+    """``--pairs``: one row per pair, a summary line, results/bench-faults-pairs.json."""
+    try:
+        names = expand_pairs(only, skip)
+    except ValueError as e:
+        print(e, file=sys.stderr)
+        return 2
+    rows = []
+    s0, t_start = _steal(), time.monotonic()
+    print(f"{'pair':<42}{'handled':<9}{'outcome':<11}{'stopped':<9}{'cmd viol':<9}{'miss viol':<10}reason / detail",
+          flush=True)
+    for n in names:
+        t0 = time.monotonic()
+        try:
+            r = pair_fault(n)
+        except Exception as e:  # noqa: BLE001 - a pair that breaks the bench is a row that says so
+            r = row(n, False, "bench error", False, None, None, False,
+                    f"{type(e).__name__}: {e} | {traceback.format_exc(limit=3)[-300:]}")
+        r["wall_s"] = round(time.monotonic() - t0, 1)
+        rows.append(r)
+        print(f"{n:<42}{str(r['handled']):<9}{str(r['outcome']):<11}{str(r['robot_stopped_within_limits']):<9}"
+              f"{str(r['robot_limit_violations']):<9}{str(r['missing_reply_limit_violations']):<10}"
+              f"'{r.get('reason') or ''}' | {r['detail'][:200]}", flush=True)
+    s1 = _steal()
+    if merge and os.path.exists(out_path):
+        with open(out_path) as fh:
+            old = [r for r in (json.load(fh).get("pairs") or []) if r.get("name") not in {x["name"] for x in rows}]
+        rows = sorted(old + rows, key=lambda r: PAIRS.index(r["name"]) if r.get("name") in PAIRS else len(PAIRS))
+    out = {"pairs": rows, **pair_summary(rows),
+           "steal_pct": round(100.0 * (s1[0] - s0[0]) / max(1, s1[1] - s0[1]), 2),
+           "wall_s": round(time.monotonic() - t_start, 1), "loadavg": os.getloadavg()[0]}
+    os.makedirs(os.path.dirname(out_path) or ".", exist_ok=True)
+    write_json(out_path, out)
+    print(f"pairs: {out['pairs_handled']}/{out['pairs_run']} handled, command-caused robot violations "
+          f"{out['robot_limit_violations']}, missing-reply {out['missing_reply_limit_violations']}, all stopped "
+          f"within limits {out['all_stopped_within_limits']}, wall {out['wall_s']} s -> {out_path}", flush=True)
+    return 0 if out["all_handled"] else 1
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--only", default="", help="comma-separated fault names")
     ap.add_argument("--skip", default="", help="comma-separated fault names")
     ap.add_argument("--list", action="store_true")
-    ap.add_argument("--out", default=str(ROOT / "results" / "bench-faults.json"))
+    ap.add_argument("--out", default=DEFAULT_OUT)
     ap.add_argument("--merge", action="store_true",
                     help="keep the other faults' entries of an existing --out (replace only the faults run now)")
+    ap.add_argument("--pairs", action="store_true",
+                    help="faults two at a time: each link fault with each device fault in one run "
+                         "(results/bench-faults-pairs.json; --only/--skip take pair names)")
+    ap.add_argument("--link-side", default=None, help=argparse.SUPPRESS)   # a pair's link fault (child process)
     a = ap.parse_args(argv)
-    if a.list:
-        print("\n".join(ORDER))
+    if a.link_side is not None:
+        print(json.dumps(link_side(json.loads(a.link_side))), flush=True)
         return 0
     only = [n for n in a.only.split(",") if n]
     skip = set(n for n in a.skip.split(",") if n)
+    if a.pairs:
+        if a.list:
+            print("\n".join(PAIRS))
+            return 0
+        return main_pairs(only, skip, a.out if a.out != DEFAULT_OUT else str(ROOT / "results" / "bench-faults-pairs.json"),
+                          a.merge)
+    if a.list:
+        print("\n".join(ORDER))
+        return 0
     bad = [n for n in only + sorted(skip) if n not in ORDER]
     if bad:
         print(f"unknown fault(s) {bad}; known: {', '.join(ORDER)}", file=sys.stderr)

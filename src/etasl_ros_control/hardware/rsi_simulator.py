@@ -287,9 +287,10 @@ class RsiSimulator:
         cycle; null without ``limits``), ``limit_violations_by_cause`` (``command``: the
         host's replies broke it; ``missing_reply``: the robot executed its own rule for a
         missing or late reply within the cycles the figure spans), ``..._by_joint`` (A1..A6),
-        ``..._by_kind``; ``freeze_credit`` (bool), ``freeze_credit_reason`` and ``rt_policies``.
+        ``..._by_kind``; ``freeze_credit`` (bool), ``freeze_credit_reason`` and ``rt_policies``; ``ipoc``: the
+        IPOC of the last datagram sent [ms].
         """
-        return dict(self.c, late_or_missing=self.late_or_missing, stopped=self.stopped,
+        return dict(self.c, late_or_missing=self.late_or_missing, stopped=self.stopped, ipoc=self.ipoc,
                     **self.limit_violation_counts(), freeze_credit=self.freeze_credit,
                     freeze_credit_reason=self.freeze_credit_reason, rt_policies=self.rt_policies)
 

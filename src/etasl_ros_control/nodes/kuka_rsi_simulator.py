@@ -18,7 +18,12 @@ its interpreter lock.
         ``late_or_missing``; the robot's judgement of its executed motion ``limit_violations``,
         ``limit_violations_by_cause`` {command, missing_reply}, ``..._by_joint``, ``..._by_kind``;
         and ``freeze_credit``, ``freeze_credit_reason``, ``rt_policies``: see
-        ``hardware/rsi_simulator.py`` and ``hardware/rt_audit.py``).
+        ``hardware/rsi_simulator.py`` and ``hardware/rt_audit.py``). After a ``~restart`` the counts
+        cover every session of the node (``merge_session_counters``; ``sessions``: how many).
+    ~pause (std_srvs/Trigger): the robot stops sending (its RSI program stops, as a KR C4 whose
+        controller dies or whose cable is pulled): the host sees silence and declares the robot lost.
+    ~restart (std_srvs/Trigger): a new RSI session (RSI_OFF/RSI_ON: a new start pose, the robot's
+        IPOC clock runs on) at the pose where the robot stands, as a KR C4 restarted: ``bench/faults.py --pairs`` (``rsi_robot_restart`` in a whole launch).
 
 :ROS Parameters (private):
     ~host (str, "127.0.0.1"): host RSI address.
@@ -188,14 +193,38 @@ def main(argv: Sequence[str] | None = None) -> None:
                            max_late=int(cfg["max_late"]), realtime=bool(rospy.get_param("~realtime", True)),
                            extra_args=extra)
     lock = threading.Lock()
+    sessions: list[dict] = []          # counters of the sessions before a ~restart
 
     def counters(_req) -> TriggerResponse:
         try:
             with lock:
-                return TriggerResponse(success=True, message=json.dumps(sim.counters()))
+                return TriggerResponse(success=True, message=json.dumps(merge_session_counters(
+                    [*sessions, sim.counters()])))
+        except (EtaslError, OSError, ValueError) as e:
+            return TriggerResponse(success=False, message=f"simulator not answering: {e}")
+
+    def pause(_req) -> TriggerResponse:
+        try:
+            with lock:
+                sim.pause()
+            rospy.logwarn("kuka_rsi_simulator: paused (RSI stopped: no more datagrams)")
+            return TriggerResponse(success=True, message="paused")
+        except (EtaslError, OSError, ValueError) as e:
+            return TriggerResponse(success=False, message=f"simulator not answering: {e}")
+
+    def restart(_req) -> TriggerResponse:
+        try:
+            with lock:
+                sessions.append(sim.counters())
+                sim.restart(None)
+            rospy.logwarn("kuka_rsi_simulator: restarted (session %d, a new start pose where the robot stands)",
+                          len(sessions) + 1)
+            return TriggerResponse(success=True, message=f"session {len(sessions) + 1}")
         except (EtaslError, OSError, ValueError) as e:
             return TriggerResponse(success=False, message=f"simulator not answering: {e}")
     rospy.Service("~stats", Trigger, counters)
+    rospy.Service("~pause", Trigger, pause)
+    rospy.Service("~restart", Trigger, restart)
     rate = float(rospy.get_param("~joint_states_rate", 0.0))
     if rate > 0:
         threading.Thread(target=_publish_joint_states, daemon=True,
@@ -225,6 +254,32 @@ def main(argv: Sequence[str] | None = None) -> None:
     with lock:
         result = sim.close()
     rospy.loginfo("kuka_rsi_simulator: %s", json.dumps(result))
+
+
+_NOT_SUMMED = ("ipoc", "sessions")
+
+
+def merge_session_counters(sessions: Sequence[dict]) -> dict:
+    """The counters of every RSI session of one robot (``~restart`` starts a new one, which starts its
+    counters and its motion judge from 0): integer counters and the ``limit_violations*`` maps summed
+    (null in any session: null), everything else (flags, ``ipoc``, the freeze credit, policies) from the
+    last; ``sessions``: how many."""
+    if not sessions:
+        return {}
+    last = sessions[-1]
+    out = dict(last, sessions=len(sessions))
+    for k, v in last.items():
+        vals = [s.get(k) for s in sessions]
+        if k in _NOT_SUMMED or isinstance(v, bool) or not (isinstance(v, int) or (isinstance(v, dict) and k.startswith("limit_violations"))):
+            continue
+        if any(x is None for x in vals):
+            out[k] = None
+        elif isinstance(v, int):
+            out[k] = sum(int(x) for x in vals if isinstance(x, (int, float)) and not isinstance(x, bool))
+        else:
+            keys = {kk for x in vals if isinstance(x, dict) for kk in x}
+            out[k] = {kk: sum(int(x.get(kk) or 0) for x in vals if isinstance(x, dict)) for kk in sorted(keys)}
+    return out
 
 
 def _publish_joint_states(sim: SimulatorProcess, lock, rate_hz: float, names: Sequence[str]) -> None:
