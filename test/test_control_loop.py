@@ -164,13 +164,42 @@ def test_hardware_loss_aborts_every_running_controller_and_reconnect_is_announce
     assert not loop.step() and hw.restarts == 1
     hw.come_back()
     assert loop.step()
-    assert cm.get("p").events == ["hardware: reconnected"] and cm.get("q").events == ["hardware: reconnected"]
+    assert cm.get("p").events == ["hardware: reconnected"]
+    assert cm.get("q").events == ["hardware: lost: no RSI datagram for 1.00 s (limit 1.00 s)", "hardware: reconnected"]
     assert cm.get("p").state == "aborted"                # stays stopped until started again
     assert loop.hw_fault == "" and loop.hw_recoveries == 1
     assert cm.switch_controller(["p"], [], 2)
     assert loop.step() and cm.get("p").state == "running"
     box.stop()
     assert box.errors == 0 and box.done >= 2
+
+
+def test_a_robot_lost_after_a_controller_aborted_on_its_own_fault_is_named_on_its_events():
+    """Faults two at a time (bench/faults.py --pairs, rsi_robot_restart+netft_silent): the controller aborted on a
+    stale input, then the robot is lost. It is not aborted again, but the loss is named to it (its e_event), as
+    the reconnect is: before, it heard only 'hardware: reconnected', of a loss nobody had named to it."""
+    reg = ControllerRegistry()
+    reg.register("t/Push", _Push)
+    hw = _FlakyHW(J, initial_position=np.zeros(6), realtime=False)
+    cm = ControllerManager(hw, {"p": {"type": "t/Push"}, "jsc": {"type": "t/Push"}}.get, registry=reg)
+    loop = ControlLoop(hw, cm, lim())
+    assert cm.load_controller("p") and cm.switch_controller(["p"], [], 2)
+    for _ in range(5):
+        assert loop.step()
+    cm.get("p").abort_request(loop.time, "input 'netft_data' stale (1.02 s > 1.00 s)")
+    assert cm.load_controller("jsc") and cm.switch_controller(["jsc"], [], 2)
+    assert loop.step() and cm.get("jsc").state == "running"
+    hw.lose("no RSI datagram for 1.00 s (limit 1.00 s)")
+    assert not loop.step()
+    assert cm.get("jsc").state == "aborted" and cm.get("jsc").events == []      # aborted by it: its own error
+    p = cm.get("p")
+    assert p.state == "aborted" and p.abort_reason == "input 'netft_data' stale (1.02 s > 1.00 s)"  # kept
+    assert p.events == ["hardware: lost: no RSI datagram for 1.00 s (limit 1.00 s)"]
+    loop.request_hw_restart()
+    assert not loop.step() and p.events == ["hardware: lost: no RSI datagram for 1.00 s (limit 1.00 s)"]  # once
+    hw.come_back()
+    assert loop.step()
+    assert p.events[-1] == "hardware: reconnected" and cm.get("jsc").events == ["hardware: reconnected"]
 
 
 def test_cycle_stats_percentiles_agree_with_numpy_to_the_bin_width():

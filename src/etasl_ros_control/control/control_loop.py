@@ -216,7 +216,9 @@ class ControlLoop:
     Hardware faults: when the hardware reports a fault (``hw.fault``, e.g. no RSI
     datagram for the timeout) every running controller aborts with
     ``hardware: <fault>`` (their ``e_event`` says ``error: hardware: <fault>``)
-    and stays aborted; when the hardware reconnects (by itself with
+    and stays aborted, every other loaded controller is told ``hardware: lost: <fault>``
+    (already stopped or aborted, e.g. by a stale input: it is not aborted again, but its
+    ``e_event`` names the loss); when the hardware reconnects (by itself with
     ``auto_reconnect``, or after ``request_hw_restart()``) every controller is
     told ``hardware: reconnected`` and the controllers wait to be started again.
     Logging goes through ``outbox`` (never from inside the cycle), which is woken
@@ -291,6 +293,9 @@ class ControlLoop:
             return
         self.hw_losses += 1
         names = self.cm.abort_running(self.time, "hardware: " + fault)
+        # the controllers it did not abort (stopped, or aborted before by a fault of their own) hear of it too:
+        # each one's e_event names why it cannot run, as it names the reconnect
+        self.cm.notify_hardware(self.time, "hardware: lost: " + fault, skip=names)
         self._post(log.error, "hardware: %s; aborted: %s (they stay stopped until restarted: "
                               "switch_controller or ~resume)", fault, ", ".join(names) or "none running")
 

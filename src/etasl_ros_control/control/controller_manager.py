@@ -426,9 +426,12 @@ class ControllerManager:
                 self.claims_version += 1
             return names
 
-    def notify_hardware(self, time: float, text: str) -> None:
-        """Pass a hardware event to every controller that takes one (``on_hardware_event``)."""
+    def notify_hardware(self, time: float, text: str, skip: Sequence[str] = ()) -> None:
+        """Pass a hardware event to every controller that takes one (``on_hardware_event``), but those named
+        in ``skip``."""
         for c in self._rt_list:
+            if c.name in skip:
+                continue
             cb = getattr(c, "on_hardware_event", None)
             if cb is not None:
                 try:

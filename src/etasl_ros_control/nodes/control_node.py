@@ -55,7 +55,8 @@
     ``running``, ``waiting for robot: no RSI datagram on <host>:<port>[ from <robot_host>:<robot_port or *>][ (N datagrams from other senders dropped: ...)]``, ``error: <reason>``.
 
 Hardware loss (no RSI datagram for ``~rsi/timeout``): every running controller aborts with
-``error: hardware: <reason>`` on its ``e_event``, rosout ERROR, /diagnostics ERROR. On recovery
+``error: hardware: <reason>`` on its ``e_event`` (every other loaded one, e.g. aborted before by a stale
+input, gets ``hardware: lost: <reason>``), rosout ERROR, /diagnostics ERROR. On recovery
 (``~rsi/auto_reconnect``, or ``~restart_hardware``) ``hardware: reconnected`` is published on
 ``e_event`` and logged; the controllers stay stopped until started (switch_controller, ``~resume``).
 
