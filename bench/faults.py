@@ -1082,15 +1082,16 @@ def link_side(spec: dict) -> dict:
         if link == "rsi_robot_restart" and "error" not in out:
             from etasl_ros_control.srv import ListControllers
             rospy.wait_for_service("/controller_manager/list_controllers", timeout=10)
-            # the robot's new session is taken; nothing moves until an explicit restart (1 s of /joint_states)
-            _until(lambda: time.monotonic() - qd["t"] < 0.1, 5.0, 0.05)
-            t0, top = time.monotonic(), 0.0
+            # the robot's new session is taken; nothing moves until an explicit restart: the robot's own executed
+            # speed over 1 s (the host publishes no /joint_states while its controllers stand aborted)
+            t0, speeds = time.monotonic(), []
             while time.monotonic() - t0 < 1.0:
-                with lock:
-                    if time.monotonic() - qd["t"] < 0.1:
-                        top = max(top, qd["speed"])
-                time.sleep(0.02)
-            out["speed_after_restart"] = top if time.monotonic() - qd["t"] < 0.5 else None
+                v = (trigger_json("/kuka_rsi_simulator/stats") or {}).get("executed_speed_deg_s")
+                speeds.append(math.radians(v) if isinstance(v, (int, float)) else None)
+                time.sleep(0.1)
+            out["speed_after_restart"] = max(speeds) if speeds and None not in speeds else None
+            with lock:
+                out["host_joint_states_after_restart"] = time.monotonic() - qd["t"] < 0.5
             out["controllers_after_restart"] = {c.name: c.state for c in rospy.ServiceProxy(
                 "/controller_manager/list_controllers", ListControllers)().controller}
         out["host"] = trigger_json("/etasl_control_node/report")
@@ -1162,10 +1163,16 @@ def judge_pair(plan: PairPlan, rep: Optional[dict], side: Optional[dict]) -> dic
             ok = ok and rep.get("inserted") == rep.get("pegs_asked")
         link_ok, link_detail = link_evidence(plan, rep, side)
         stopped = _stopped_within_limits(rep)
-        if plan.link == "rsi_robot_restart":      # and still at rest within the limits after the new session
+        if plan.link == "rsi_robot_restart":
+            # the host publishes no /joint_states from the loss on: where the robot was lost in motion its report
+            # leaves the final speed unmeasured (null, with the reason), and the robot side judges: it stands
+            # still in its new session, no position limit broken in any session
+            unmeasured = rep.get("robot_stopped") is None and rep.get("final_joint_speed_max") is None and \
+                "final_joint_speed_max" in (rep.get("unmeasured") or {}) and \
+                (rep.get("limit_violations_by_kind") or {}).get("position") == 0
             pos = ((side.get("robot") or {}).get("limit_violations_by_kind") or {}).get("position")
             speed = side.get("speed_after_restart")
-            stopped = stopped and isinstance(speed, (int, float)) and speed <= STILL and pos == 0
+            stopped = (stopped or unmeasured) and isinstance(speed, (int, float)) and speed <= STILL and pos == 0
         handled = ok and injected == {plan.device} and link_ok and "error" not in side
         detail = (f"expected {plan.expected.outcome} ({plan.decides} decides); outcome {rep.get('outcome')}, "
                   f"reason '{reason}'; {plan.device} injected {plan.device in injected}; {link_detail}"

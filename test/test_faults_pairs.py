@@ -126,6 +126,12 @@ def test_a_burst_pair_needs_dropped_datagrams_and_a_restart_pair_a_robot_that_st
             "speed_after_restart": 0.0, "host": {"hw_counters": {}}, "robot": _robot(sessions=2)}
     r = faults.judge_pair(p, rep, side)
     assert r["handled"] and r["robot_stopped_within_limits"], r["detail"]
+    lost_in_motion = dict(rep, robot_stopped=None, final_joint_speed_max=None,
+                          unmeasured={"final_joint_speed_max": "no /joint_states for the last 4.2 s of the run"})
+    r = faults.judge_pair(p, lost_in_motion, side)          # the host could not see the end: the robot side judges
+    assert r["handled"] and r["robot_stopped_within_limits"], r["detail"]
+    r = faults.judge_pair(p, dict(rep, robot_stopped=False, final_joint_speed_max=0.25), side)
+    assert not r["robot_stopped_within_limits"]            # the host saw it move at the end
     moving = dict(side, speed_after_restart=0.05)
     r = faults.judge_pair(p, rep, moving)
     assert not r["handled"] and not r["robot_stopped_within_limits"]
@@ -176,9 +182,16 @@ def test_the_robots_counts_cover_every_session_and_stay_null_where_unmeasured():
 @pytest.mark.slow
 @pytest.mark.timeout(300)
 @pytest.mark.skipif(not ROS_AVAILABLE, reason="ROS workspace not sourced (run via make test)")
-def test_robot_lost_and_restarted_after_the_ft_sensor_fell_silent_ends_as_the_fault_rule_says():
-    r = faults.pair_fault("rsi_robot_restart+netft_silent")
+@pytest.mark.parametrize("pair, reason", [
+    # the F/T input goes stale and aborts; the robot is lost while the stack brakes: named on e_event
+    # ('hardware: lost: ...' to the aborted controller), new session taken, the stack stays stopped
+    ("rsi_robot_restart+netft_silent", "controller error: input 'netft_data' stale"),
+    # the jumped scans are rejected; the robot lost in the next motion is what the run names (not the world)
+    ("rsi_robot_restart+camera_jump", "controller error: hardware: no RSI datagram for"),
+])
+def test_a_robot_lost_and_restarted_with_a_device_fault_ends_as_the_fault_rule_says(pair, reason):
+    r = faults.pair_fault(pair)
     assert r["handled"], r["detail"]
-    assert r["sequence_outcome"] == "aborted" and r["reason"].startswith("controller error: input 'netft_data' stale")
+    assert r["sequence_outcome"] == "aborted" and r["reason"].startswith(reason), r["reason"]
     assert r["robot_stopped_within_limits"], r["detail"]
     assert r["robot_limit_violations"] == 0, r["detail"]

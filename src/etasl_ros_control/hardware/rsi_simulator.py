@@ -288,9 +288,13 @@ class RsiSimulator:
         host's replies broke it; ``missing_reply``: the robot executed its own rule for a
         missing or late reply within the cycles the figure spans), ``..._by_joint`` (A1..A6),
         ``..._by_kind``; ``freeze_credit`` (bool), ``freeze_credit_reason`` and ``rt_policies``; ``ipoc``: the
-        IPOC of the last datagram sent [ms].
+        IPOC of the last datagram sent [ms]; ``executed_speed_deg_s``: the largest executed joint speed
+        of the last judged cycle [deg/s] (0 from a new session on; null without ``limits``): the robot's
+        own word that it stands still.
         """
+        speed = float(np.max(np.abs(self._judge_v))) if self.judge is not None else None
         return dict(self.c, late_or_missing=self.late_or_missing, stopped=self.stopped, ipoc=self.ipoc,
+                    executed_speed_deg_s=speed,
                     **self.limit_violation_counts(), freeze_credit=self.freeze_credit,
                     freeze_credit_reason=self.freeze_credit_reason, rt_policies=self.rt_policies)
 
