@@ -20,7 +20,7 @@
   <arg name="task_language" default="py" doc="py: config/tasks/peg_in_hole.py, lua: its eTaSL Lua twin peg_in_hole.lua"/>
   <arg name="peg_set" default="h6" doc="loose | d9 | h6"/>
   <arg name="seed" default="1"/>
-  <arg name="scene_max_input_age" default="0.5" doc="[s] the scene simulator stops itself (error) when its /joint_states are older (fault tests: a tiny value)"/>
+  <arg name="scene_max_input_age" default="2.0" doc="[s] the scene simulator stops itself (error) when its /joint_states are older (fault tests: a tiny value); over the host's RSI silence timeout (1.0 s), so a silent robot is named by the host, not by the world"/>
   <arg name="physics" default="rules" doc="who judges contact in the simulated scene: rules (peg_geometry's contact rule) or mujoco (the MuJoCo engine)"/>
   <arg name="noise" default="true" doc="camera noise (sigma 0.2 mm, 0.05 deg)"/>
   <arg name="grasp_residual" default="$(arg noise)" doc="gripper centring residual (0.05 mm, 0.05 deg per axis); follows noise"/>

@@ -177,6 +177,24 @@ def test_the_robots_counts_cover_every_session_and_stay_null_where_unmeasured():
     assert m["limit_violations"] is None and m["limit_violations_by_cause"] is None
 
 
+# --------------------------------------------------------------------------- what the pairs found
+def test_the_simulated_world_waits_for_joint_states_longer_than_the_host_waits_for_the_robot():
+    """rsi_robot_restart+camera_jump: a silent robot stops the host's /joint_states. With the world's input age
+    (0.5 s) under the host's RSI silence timeout (1.0 s, the launch leaves the driver's default) the scene
+    simulator stopped first and the run aborted naming the scene ('scene simulator stopped: error: /joint_states
+    older than 0.500 s'), not the lost robot."""
+    import inspect
+    import xml.etree.ElementTree as ET
+
+    from etasl_ros_control.hardware.kuka_rsi.rsi_hw import KukaRsiHW
+    rsi_timeout = inspect.signature(KukaRsiHW.__init__).parameters["timeout"].default
+    root = ET.parse(REPO / "launch" / "smach_peg.launch").getroot()
+    args = {a.get("name"): a for a in root.iter("arg")}
+    rsi = next(r.text for r in root.iter("rosparam") if r.get("param") == "rsi")
+    assert "timeout" not in rsi                  # the driver's default is the host's silence timeout
+    assert float(args["scene_max_input_age"].get("default")) >= rsi_timeout + 0.5
+
+
 # --------------------------------------------------------------------------- one pair end to end
 @pytest.mark.ros
 @pytest.mark.slow
