@@ -80,6 +80,22 @@ def test_a_sequence_that_never_started_has_no_makespan():
     assert rep["unmeasured"]["makespan_s"] == "the sequence did not start: controller not available"
 
 
+def test_joint_samples_that_ended_in_motion_long_before_the_report_leave_the_final_speed_unmeasured():
+    """A lost robot (bench/faults.py --pairs, rsi_robot_restart): the host publishes no /joint_states from the loss
+    on, so the last samples are motion the stream stopped in. Judged as the end they read 'robot_stopped: false'
+    at a speed nobody measured at the end; now both are null with the reason (the robot side judges)."""
+    rec = recorder()
+    feed_motion(rec, n=300, stop_at=1000)                # still at 0.2 rad/s when the samples end at 1.2 s
+    rec.on_result(json.dumps({"outcome": "aborted", "reason": "controller error: hardware: no RSI datagram",
+                              "pegs": []}))
+    rep, _ = rec.build(None, "not fetched", None, "", {}, t_end=300 * DT + 4.0)
+    assert rep["final_joint_speed_max"] is None and rep["robot_stopped"] is None
+    assert "no /joint_states for the last 4.0 s" in rep["unmeasured"]["final_joint_speed_max"]
+    rep, _ = rec.build(None, "not fetched", None, "", {}, t_end=300 * DT + 0.1)   # samples up to the end
+    assert rep["final_joint_speed_max"] == pytest.approx(0.2) and rep["robot_stopped"] is False
+    assert "final_joint_speed_max" not in rep["unmeasured"]
+
+
 def test_a_speeding_joint_is_a_host_limit_violation():
     rec = recorder()
     lim = rec.cfg.limits

@@ -40,7 +40,8 @@ and such a report fails validation). The lower bound: :mod:`etasl_ros_control.se
 
 Fault keys added to the report (besides the :mod:`etasl_ros_control.report` keys):
 ``final_joint_speed_max`` [rad/s] (max ``|qdot|`` over the last ``final_window`` of ``/joint_states``),
-``robot_stopped`` (bool, ``final_joint_speed_max <= stopped_speed``), ``faults_injected`` (what the
+``robot_stopped`` (bool, ``final_joint_speed_max <= stopped_speed``; both null, unmeasured with the reason, when
+``/joint_states`` ended more than 0.5 s before the report: a lost robot), ``faults_injected`` (what the
 fault injector did), ``input_faults`` (the sequence's rejected scan poses), ``camera_faults`` (the
 scene simulator's applied camera faults), ``missing_pegs``, ``pose_republisher`` (its status and
 per-part rejection counts), ``rsi_counters`` (the RSI driver's counters, null without RSI),
@@ -158,7 +159,7 @@ def _writer(rec, harness: str, report_dir: str, latest: str):
             if pol_err:
                 rospy.logwarn(f"run_report: real-time policies not read back: {pol_err}")
             netft, netft_err = fetch(rospy.get_param("~netft_stats", "/netft_driver/stats"), 1.0)
-            rep, samples = rec.build(ctl, ctl_err, robot, robot_err, pol, outcome_default,
+            rep, samples = rec.build(ctl, ctl_err, robot, robot_err, pol, outcome_default, t_end=rospy.get_time(),
                                      netft_counters=netft, netft_counters_error=netft_err or None)
             rep["bag"] = str(rospy.get_param("~bag", "")) or None      # the run's rosbag (record:=true)
             if rep.get("sequence_outcome") == "succeeded" and rep.get("outcome") != "succeeded":

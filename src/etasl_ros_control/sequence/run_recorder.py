@@ -103,6 +103,9 @@ class RecorderConfig:
         limit_tolerance: relative slack of the host's velocity/acceleration check.
         period_s: the robot cycle [s] the sample pairs are counted in.
         final_window_s: ROS time [s] before the last joint sample over which the final speed is taken.
+        final_max_gap_s: joint samples that ended longer than this [s, ROS time] before the report's
+            ``t_end``: the final speed is not measured (null, with the reason), never judged on motion that
+            the samples stopped in (the host publishes no /joint_states while the robot is lost).
         stopped_speed: |qdot| [rad/s] at or below which the robot counts as stopped.
         gripper_speed: the sequence's gripper speed [0-255 register value] (lower bound).
         task_file: the Python peg task whose insertion law the blended bound reads ('' = the package's
@@ -116,6 +119,7 @@ class RecorderConfig:
     limit_tolerance: float = 0.02
     period_s: float = 0.004
     final_window_s: float = 0.2
+    final_max_gap_s: float = 0.5
     stopped_speed: float = 1e-3
     gripper_speed: int = 255
     task_file: str = ""
@@ -313,8 +317,13 @@ class RunRecorder:
         return pegs
 
     def build(self, ctl: Optional[dict], ctl_err: str, robot: Optional[dict], robot_err: str,
-              rt_policies: dict, outcome_default: str = "incomplete", **extra: Any) -> tuple[dict, Samples]:
+              rt_policies: dict, outcome_default: str = "incomplete", t_end: Optional[float] = None,
+              **extra: Any) -> tuple[dict, Samples]:
         """The report dict and the plot samples of what was recorded.
+
+        ``t_end``: ROS time [s] of the report (the run's end); joint samples that stopped more than
+        ``final_max_gap_s`` before it leave ``final_joint_speed_max`` and ``robot_stopped`` null (unmeasured,
+        with the reason). None: the last sample is the end.
 
         The outcome is cross-checked against the scene's per-peg judgement (:func:`judged_outcome`).
 
@@ -341,11 +350,19 @@ class RunRecorder:
         t0 = g[0][0] if g else (t[0] if len(t) else 0.0)
         hw = (ctl or {}).get("hw_counters")
         v_final = self.final_speed()
+        stopped: Optional[bool] = bool(v_final <= cfg.stopped_speed)
         host = count_limit_violations(t, q, v, lim.min_position, lim.max_position, lim.max_velocity,
                                       lim.max_acceleration, cfg.limit_tolerance, cfg.period_s)
         head = headline_figures(cfg.harness, ctl, ctl_err, robot, robot_err, host, "no /joint_states received",
                                 rt_policies=rt_policies)
         unmeasured = dict(head["unmeasured"])
+        gap = float(t_end) - float(t[-1]) if t_end is not None and len(t) else None
+        if gap is not None and gap > cfg.final_max_gap_s:
+            v_final, stopped = None, None
+            unmeasured["final_joint_speed_max"] = (
+                f"no /joint_states for the last {gap:.1f} s of the run (the host publishes none while the robot is "
+                f"lost): the robot's final speed is not measured here; the robot side judges "
+                f"(robot_limit_violations)")
         makespan = _makespan(result, t, unmeasured)
         if lb is None:
             unmeasured["lower_bound_s"] = "no motion segment recorded (no active_groups with a motion group)"
@@ -363,7 +380,7 @@ class RunRecorder:
             lb_segments=len(segs), lb_assumptions=list(ASSUMPTIONS), **cycle,
             lb_gripper_strokes={"strokes_counts": strokes, "speed_rsp": cfg.gripper_speed, "diameters": diam_src},
             events=[[a - (g[0][0] if g else 0.0), b] for a, b in ev],
-            final_joint_speed_max=v_final, robot_stopped=bool(v_final <= cfg.stopped_speed),
+            final_joint_speed_max=v_final, robot_stopped=stopped,
             faults_injected=d["inj"], input_faults=list(result.get("input_faults", []) or []),
             camera_faults=list(scene.get("camera_faults", []) or []),
             # who judged contact (the scene's world) and, for the engine, its real-time figures
