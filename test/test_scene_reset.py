@@ -72,6 +72,8 @@ from std_srvs.srv import Trigger
 from etasl_ros_control.msg import Robotiq2FGripper_robot_input
 
 q = json.loads(sys.argv[1])
+sys.path.insert(0, sys.argv[2])
+from probe_wait import wait_until
 rospy.init_node("probe", disable_signals=True)
 got = {"state": None, "status": None}
 rospy.Subscriber("/scene_simulator/state", String, lambda m: got.__setitem__("state", json.loads(m.data)))
@@ -81,18 +83,12 @@ pg = rospy.Publisher("/Robotiq2FGripperRobotInput", Robotiq2FGripper_robot_input
 stall = rospy.Publisher("/scene_simulator/stall", Bool, queue_size=1)
 fail = rospy.Publisher("/scene_simulator/fail", String, queue_size=1)
 
+def publish_q():
+    m = JointState(); m.header.stamp = rospy.Time.now(); m.name = ["joint_a%d" % i for i in range(1, 7)]
+    m.position = q; pj.publish(m)
+
 def wait(cond, what, timeout=20.0):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        m = JointState(); m.header.stamp = rospy.Time.now(); m.name = ["joint_a%d" % i for i in range(1, 7)]
-        m.position = q; pj.publish(m)
-        try:
-            if cond():
-                return
-        except (TypeError, KeyError):
-            pass
-        time.sleep(0.02)
-    raise SystemExit(f"timeout waiting for {what}: {got}")
+    wait_until(cond, what, timeout, tick=publish_q, detail=lambda: got)
 
 def call(name):
     rospy.wait_for_service(name, 10)
@@ -124,7 +120,7 @@ def test_reset_service_on_a_real_master(roscore, q_pick):
                              "_seed:=4", "_rate_hz:=50", "_max_input_age:=2.0"],
                             env=roscore.env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
     try:
-        res = subprocess.run([sys.executable, "-c", NODE_PROBE, json.dumps(q_pick)], env=roscore.env,
+        res = subprocess.run([sys.executable, "-c", NODE_PROBE, json.dumps(q_pick), str(Path(__file__).parent)], env=roscore.env,
                              capture_output=True, text=True, timeout=90)
         line = [ln for ln in res.stdout.splitlines() if ln.startswith("RESULT ")]
         assert line, res.stdout + res.stderr

@@ -232,6 +232,8 @@ from std_srvs.srv import Trigger
 from etasl_ros_control.msg import Robotiq2FGripper_robot_input
 
 args = json.loads(sys.argv[1])
+sys.path.insert(0, sys.argv[2])
+from probe_wait import wait_until
 rospy.init_node("probe", disable_signals=True)
 got = {"state": None, "status": None, "wrench": None, "scan": {}}
 rospy.Subscriber("/scene_simulator/state", String, lambda m: got.__setitem__("state", json.loads(m.data)))
@@ -244,17 +246,8 @@ pg = rospy.Publisher("/Robotiq2FGripperRobotInput", Robotiq2FGripper_robot_input
 out = {}
 
 def wait(cond, what, timeout=15.0, q=None):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if q is not None:
-            joints(q)
-        try:
-            if cond():
-                return
-        except (TypeError, KeyError):
-            pass
-        time.sleep(0.02)
-    raise SystemExit(f"timeout waiting for {what}: {got['status']} {got['state']}")
+    wait_until(cond, what, timeout, tick=None if q is None else (lambda: joints(q)),
+               detail=lambda: f"{got['status']} {got['state']}")
 
 def joints(q):
     m = JointState()
@@ -321,7 +314,7 @@ def _probe_scene_node(roscore, q_pick, *params: str) -> dict:
                             env=roscore.env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                             start_new_session=True)
     try:
-        res = subprocess.run([sys.executable, "-c", NODE_PROBE, json.dumps({"q_pick": list(q_pick)})],
+        res = subprocess.run([sys.executable, "-c", NODE_PROBE, json.dumps({"q_pick": list(q_pick)}), str(Path(__file__).parent)],
                              env=roscore.env, capture_output=True, text=True, timeout=55)
         line = [ln for ln in res.stdout.splitlines() if ln.startswith("RESULT ")]
         assert line, res.stdout + res.stderr
