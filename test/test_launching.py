@@ -34,3 +34,16 @@ def test_a_taken_port_is_not_handed_out(monkeypatch):
     assert free_port(socket.SOCK_DGRAM) == port          # free again: handed out once
     with pytest.raises(EtaslError):
         free_port(socket.SOCK_DGRAM)
+
+
+def test_a_publish_that_races_the_shutdown_is_no_fault_but_any_other_closed_topic_is(monkeypatch):
+    """A node's thread or callback publishing while rospy shuts down gets ``publish() to a closed topic``
+    (the console of a Ctrl-C'd launch showed it as a traceback); before shutdown it stays an error."""
+    rospy = pytest.importorskip("rospy")
+    from std_msgs.msg import String
+    pub = rospy.Publisher("/test_launching/closed", String, queue_size=1)
+    pub.unregister()                       # closed, as rospy's shutdown hooks close every topic
+    with pytest.raises(rospy.ROSException):
+        launching.publish_unless_shut_down(pub, String("x"))
+    monkeypatch.setattr(rospy.core, "is_shutdown_requested", lambda: True)
+    assert launching.publish_unless_shut_down(pub, String("x")) is False

@@ -53,6 +53,20 @@ def ros_shutting_down() -> bool:
     return bool(rospy.core.is_shutdown_requested())
 
 
+def publish_unless_shut_down(pub, msg) -> bool:
+    """``pub.publish(msg)``; False (and nothing raised) when rospy's shutdown closed the topic meanwhile: a
+    thread or a subscriber callback that publishes races the shutdown hooks, and rospy then raises
+    ``ROSException("publish() to a closed topic")`` which, at shutdown, is no fault. Raises otherwise."""
+    import rospy
+    try:
+        pub.publish(msg)
+        return True
+    except rospy.ROSException:
+        if ros_shutting_down() or rospy.is_shutdown():
+            return False
+        raise
+
+
 def strip_ros_args(argv: Sequence[str]) -> list[str]:
     """``argv`` without ROS remappings and private parameters (``name:=value``, ``__name:=...``, ``_param:=...``):
     the one argument stripping of every node (what ``rospy.myargv`` does, without importing rospy)."""

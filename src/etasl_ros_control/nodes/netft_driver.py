@@ -54,6 +54,7 @@ import time
 from typing import Optional
 
 from etasl_ros_control.devices.netft import COUNTS_PER_FORCE, COUNTS_PER_TORQUE, NetFTClient
+from etasl_ros_control.launching import publish_unless_shut_down
 
 PERSISTENT_FAULT_CYCLES = 25
 WRENCH_TYPES = ("stamped", "plain")
@@ -152,9 +153,11 @@ def _loop(rospy, driver, publish_status, pub, msg_s, stamped: bool) -> None:
             msg_p.torque.x, msg_p.torque.y, msg_p.torque.z = step.torque_Nm
             if stamped:
                 msg_s.header.stamp = rospy.Time.now()
-                pub.publish(msg_s)
+                sent = publish_unless_shut_down(pub, msg_s)
             else:
-                pub.publish(msg_p)
+                sent = publish_unless_shut_down(pub, msg_p)
+            if not sent:
+                break
         if now - last_report >= 1.0:
             last_report = now
             rospy.logdebug("netft_driver: %s", json.dumps(driver.stats()))

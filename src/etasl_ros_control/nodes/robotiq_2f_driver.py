@@ -26,6 +26,7 @@ from typing import Optional
 
 from etasl_ros_control.devices.robotiq import (
     COMM_FAULT, STATUS_FIELDS, GripperCommand, GripperStatus, RobotiqClient)
+from etasl_ros_control.launching import publish_unless_shut_down
 
 
 def _status_msg(status: GripperStatus, msg_type):
@@ -84,7 +85,8 @@ def main(argv: Optional[list] = None) -> None:
                 rospy.logwarn("robotiq_2f_driver: gripper unreachable (gFLT=0x%02X): %s",
                               COMM_FAULT, client.last_error)
             was_connected = client.connected
-        pub.publish(_status_msg(status, Robotiq2FGripper_robot_input))
+        if not publish_unless_shut_down(pub, _status_msg(status, Robotiq2FGripper_robot_input)):
+            break
         try:
             rate.sleep()
         except rospy.ROSInterruptException:

@@ -35,7 +35,7 @@ from typing import Optional
 
 from etasl_ros_control.devices.robotiq_sim import (ACTIVATION_TIME_S, TRAVEL_TIME_FAST_S, TRAVEL_TIME_SLOW_S,
                                                    GripperModel, PtyNullModem, RobotiqSimulator)
-from etasl_ros_control.launching import strip_ros_args
+from etasl_ros_control.launching import publish_unless_shut_down, strip_ros_args
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -78,7 +78,8 @@ def _publish_status(model: GripperModel, rate_hz: float) -> None:
         key = (st.gACT, st.gSTA, st.gPR, st.gOBJ, st.gFLT)
         now = time.monotonic()
         if key != last_key or now - last_pub >= period_s:
-            pub.publish(Robotiq2FGripper_robot_input(**dataclasses.asdict(st)))
+            if not publish_unless_shut_down(pub, Robotiq2FGripper_robot_input(**dataclasses.asdict(st))):
+                return
             last_key, last_pub = key, now
         time.sleep(min(STATUS_CHANGE_POLL_S, period_s))
 

@@ -20,6 +20,7 @@ import math
 import threading
 
 from ..devices.robotiq_sim import object_between_fingers
+from ..launching import publish_unless_shut_down
 
 
 def main() -> None:
@@ -42,7 +43,7 @@ def main() -> None:
     st = {"q": None, "pegs": {}}
 
     def on_wrench(m):
-        w_pub.publish(m.wrench)
+        publish_unless_shut_down(w_pub, m.wrench)
 
     def on_js(m):
         try:
@@ -73,7 +74,8 @@ def main() -> None:
             val = object_between_fingers(pegs, kin.fk(q, ("peg_tip",))[0], g.lateral_tolerance,
                                          g.axial_tolerance, stroke)
         if last is None or not (val == last or (math.isnan(val) and math.isnan(last))):
-            o_pub.publish(Float64(val))
+            if not publish_unless_shut_down(o_pub, Float64(val)):
+                break
             last = val
         try:
             rate.sleep()
