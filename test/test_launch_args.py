@@ -72,12 +72,14 @@ def test_the_rsi_auto_reconnect_default_follows_sim():
     assert "rsi_mode" in cad
 
 
-def _wait_for_node(master, name: str, timeout_s: float, proc=None) -> bool:
-    """Until ``name`` is registered on ``master`` (True), ``timeout_s`` [s] passed or ``proc`` ended (False)."""
+def _wait_for_node(master, name: str, timeout_s: float, proc=None, not_uri: str = "") -> bool:
+    """Until ``name`` is registered on ``master`` at a URI other than ``not_uri`` (True), ``timeout_s`` [s]
+    passed or ``proc`` ended (False). ``not_uri`` skips a stopped node's registration the master still holds."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline and (proc is None or proc.poll() is None):
         try:
-            if master.lookupNode("/t", name)[0] == 1:
+            code, _, uri = master.lookupNode("/t", name)
+            if code == 1 and uri != not_uri:
                 return True
         except OSError:
             pass
@@ -105,6 +107,7 @@ def test_a_second_stack_on_the_same_master_is_refused_and_stale_parameters_are_c
             "master" in out, out
         assert first.poll() is None               # the running stack is untouched
         assert master.getParam("/t", "/etasl_control_node/joints")[2].startswith("shoulder_pan_joint")
+        first_uri = master.lookupNode("/t", "/etasl_control_node")[2]
     finally:
         stop_process_group(first, 30.0)
     # the UR5e's parameters stay on the master (~joints, ~initial_position, ...); smach_peg.launch sets no
@@ -116,7 +119,8 @@ def test_a_second_stack_on_the_same_master_is_refused_and_stale_parameters_are_c
                                f"rsi_port:={free_port(socket.SOCK_DGRAM)}"], env=env,
                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
     try:
-        _wait_for_node(master, "/etasl_control_node", 120.0, second)
+        # the first node's registration may outlive it for a moment: wait for the second stack's own node
+        assert _wait_for_node(master, "/etasl_control_node", 120.0, second, not_uri=first_uri), second.poll()
         assert master.getParam("/t", "/etasl_control_node/joints")[0] != 1      # cleared
         assert master.getParam("/t", "/etasl_control_node/initial_position")[0] != 1
         assert master.getParam("/t", "/etasl_controller_cmd/joints")[2][0] == "joint_a1"
