@@ -185,3 +185,19 @@ def test_jittered_host_stamps_are_regularised_to_the_robot_period():
     _, jit = path_time_profile(t + jitter, q, vmax, amax, period_s=DT)
     assert jit[-1] == pytest.approx(clean[-1], rel=1e-9)
     assert jit[-1] <= T_opt
+
+
+@pytest.mark.parametrize("cut", ["end", "start"])
+def test_a_window_cut_while_the_robot_moves_still_has_a_bound_below_the_optimum(cut):
+    # the makespan may end on a tolerance before the robot is at rest (CI: "TOPP-RA: no feasible traversal");
+    # cut a time-optimal bang-bang run at 97 % (or from 3 %): it is itself the optimum of what is left
+    vmax, amax = np.array([2.0, 1.5]), np.array([8.0, 6.0])
+    t, p, _ = _bang_bang(0.4, 2.0, 8.0)
+    q = np.column_stack([p, 0.3 * p])
+    sel = slice(0, int(0.97 * len(t))) if cut == "end" else slice(int(0.03 * len(t)), None)
+    t, q = t[sel], q[sel]
+    with pytest.raises(RuntimeError):          # the run's own ds/dt = 1 at a moving end is infeasible
+        path_time_profile(t, q, vmax, amax)
+    res = blended_lower_bound(t, q, vmax, amax)
+    assert res["topp_sd_ends"] == 0.0 and res["topp_end_allowance_s"] > 0
+    assert 0.9 * (t[-1] - t[0]) <= res["lb_blended_s"] <= t[-1] - t[0]

@@ -37,7 +37,7 @@ from typing import Callable, Optional, Sequence
 
 import numpy as np
 
-__all__ = ["ASSUMPTIONS", "Span", "axial_law_time", "path_time_profile", "blended_lower_bound", "run_spans",
+__all__ = ["ASSUMPTIONS", "Span", "axial_law_time", "end_speed_allowance_s", "path_time_profile", "blended_lower_bound", "run_spans",
            "task_contact_caps"]
 
 #: what the bound assumes (copied into the report as ``lb_blended_assumptions``)
@@ -47,6 +47,8 @@ ASSUMPTIONS = (
     "discretisation); a blended stack that cuts corners differently takes another path, so the bound is of this "
     "run's path, which is the path every way point of the run was reached along",
     "the traversal is at most sd_max times faster than the run at any point (bounds the standstills)",
+    "a makespan window that starts or ends while the robot still moves is traversed rest to rest and the time "
+    "to shed the end speeds at the acceleration limits is taken off (topp_sd_ends 0, topp_end_allowance_s)",
     "gripper: the fingers start to close once the peg is between them (the task's fingers_around_i event) and "
     "the lift starts on contact: that span takes at least the nominal stroke from open to the peg; opening "
     "overlaps the retract entirely (no time)",
@@ -158,7 +160,7 @@ def regular_times(t: np.ndarray, period_s: float) -> np.ndarray:
 
 def path_time_profile(t: Sequence[float], q: np.ndarray, vmax: Sequence[float], amax: Sequence[float],
                       sd_max: float = 20.0, limit_slack: float = 0.05, stride: int = 1,
-                      period_s: Optional[float] = None) -> tuple[np.ndarray, np.ndarray]:
+                      period_s: Optional[float] = None, sd_ends: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
     """Time-optimal traversal of the run's joint path ``q(t)`` [rad] (TOPP-RA, rest to rest).
 
     Args:
@@ -169,6 +171,10 @@ def path_time_profile(t: Sequence[float], q: np.ndarray, vmax: Sequence[float], 
         stride: use every stride-th sample as a grid point (the path keeps all samples).
         period_s: the robot's sample period [s]: the stamps are first regularised (:func:`regular_times`);
             None = take them as they are (exact simulated times).
+        sd_ends: ds/dt at both ends. 1 (the run's own) keeps the run a feasible profile when it starts and
+            ends at rest; 0 is feasible for any path, also one cut while the robot still moved (the path's
+            velocity drops to 0 half a sample past its last sample: the run's ds/dt = 1 would brake harder
+            than the limits there).
 
     Returns:
         (s_grid [s of run time], tau [s]: the optimal traversal's time at each grid point, tau[0] = 0).
@@ -196,7 +202,7 @@ def path_time_profile(t: Sequence[float], q: np.ndarray, vmax: Sequence[float], 
     inst = algo.TOPPRA(cons, path, gridpoints=grid, solver_wrapper="seidel")
     # the run starts and ends at rest in joint space (q'(s) = 0 there), whatever ds/dt: the run's own
     # ds/dt = 1 at both ends keeps it a feasible profile of the discretised problem
-    sd_ends = 1.0
+    sd_ends = float(sd_ends)
     _, sd, _ = inst.compute_parameterization(sd_ends, sd_ends, return_data=False)
     if sd is None or not np.all(np.isfinite(sd)):
         raise RuntimeError("TOPP-RA: no feasible traversal of the run's path")
@@ -210,6 +216,21 @@ def path_time_profile(t: Sequence[float], q: np.ndarray, vmax: Sequence[float], 
     return grid + t[0], np.concatenate([[0.0], np.cumsum(dtau)])
 
 
+def end_speed_allowance_s(t: Sequence[float], q: np.ndarray, amax: Sequence[float], limit_slack: float = 0.05,
+                          period_s: Optional[float] = None) -> float:
+    """Time [s] to shed the run's joint speeds at its first and last sample at the (widened) acceleration
+    limits: the most a rest-to-rest traversal can lose against one that keeps those speeds at its ends."""
+    t, q = _dedup(np.asarray(t, float), np.asarray(q, float))
+    if period_s and len(t) > 1:
+        t = regular_times(t, float(period_s))
+    if len(t) < 2:
+        return 0.0
+    a = np.asarray(amax, float) * (1.0 + float(limit_slack))
+    v0 = np.abs(q[1] - q[0]) / (t[1] - t[0])
+    v1 = np.abs(q[-1] - q[-2]) / (t[-1] - t[-2])
+    return float(np.max(v0 / a) + np.max(v1 / a))
+
+
 def blended_lower_bound(t: Sequence[float], q: np.ndarray, vmax: Sequence[float], amax: Sequence[float],
                         spans: Sequence[Span] = (), sd_max: float = 20.0, limit_slack: float = 0.05,
                         stride: int = 1, period_s: Optional[float] = None) -> dict:
@@ -220,11 +241,14 @@ def blended_lower_bound(t: Sequence[float], q: np.ndarray, vmax: Sequence[float]
         min_time_s, topp_s, added_s}], "assumptions"}``.
     """
     # TOPP-RA's seidel LP can return NaN where a controllable set is degenerate (a joint exactly at its
-    # acceleration limit between two grid points): then a coarser grid, then a smaller cap
-    tries = [(sd_max, stride), (sd_max, 2 * stride), (sd_max / 2, 2 * stride), (sd_max / 4, 3 * stride)]
-    for k, (cap, st) in enumerate(tries):
+    # acceleration limit between two grid points): then a coarser grid, then a smaller cap. Last, ds/dt = 0 at
+    # the ends: a makespan window that starts or ends while the robot still moves (the sequence's last state
+    # ended on a tolerance, not at rest) has no feasible profile with the run's own ds/dt = 1 there
+    tries = [(sd_max, stride, 1.0), (sd_max, 2 * stride, 1.0), (sd_max / 2, 2 * stride, 1.0),
+             (sd_max / 4, 3 * stride, 1.0), (sd_max, stride, 0.0), (sd_max / 4, 3 * stride, 0.0)]
+    for k, (cap, st, sd_ends) in enumerate(tries):
         try:
-            s, tau = path_time_profile(t, q, vmax, amax, cap, limit_slack, st, period_s)
+            s, tau = path_time_profile(t, q, vmax, amax, cap, limit_slack, st, period_s, sd_ends)
             break
         except RuntimeError:
             if k == len(tries) - 1:
@@ -235,6 +259,13 @@ def blended_lower_bound(t: Sequence[float], q: np.ndarray, vmax: Sequence[float]
         spans = [dataclasses.replace(sp, t0_s=float(np.interp(sp.t0_s, t_raw, t_reg)),
                                      t1_s=float(np.interp(sp.t1_s, t_raw, t_reg))) for sp in spans]
     motion = float(tau[-1]) if len(tau) else 0.0
+    allowance = 0.0
+    if sd_ends == 0.0:
+        # the traversal was made to start and end at rest where the run still moved: take off the longest
+        # joint's time to shed (gain) the run's end speed at its limit, so the bound stays below any traversal
+        # of the path that keeps the run's speeds at its ends (~0.1 ms at the sequence's 1e-3 rad/s tolerance)
+        allowance = end_speed_allowance_s(t, q, amax, limit_slack, period_s)
+        motion = max(0.0, motion - allowance)
     pieces, added = [], 0.0
     for sp in spans:
         topp = float(np.interp(sp.t1_s, s, tau) - np.interp(sp.t0_s, s, tau)) if len(s) else 0.0
@@ -243,7 +274,8 @@ def blended_lower_bound(t: Sequence[float], q: np.ndarray, vmax: Sequence[float]
         pieces.append({"kind": sp.kind, "t0_s": sp.t0_s, "t1_s": sp.t1_s, "min_time_s": sp.min_time_s,
                        "topp_s": topp, "added_s": extra})
     return {"lb_blended_s": motion + added, "motion_s": motion, "spans": pieces, "assumptions": list(ASSUMPTIONS),
-            "topp_sd_max": cap, "topp_grid_stride": st}
+            "topp_sd_max": cap, "topp_grid_stride": st, "topp_sd_ends": sd_ends,
+            "topp_end_allowance_s": allowance}
 
 
 #: the insertion law's parameters the bound reads from the task (task file DEFAULTS keys)

@@ -473,7 +473,7 @@ class OfflinePegRun:
             "lb_blended_ratio": (self.t / blended["lb_blended_s"] if blended.get("lb_blended_s") else None),
             "lb_blended_assumptions": list(LB_BLENDED_ASSUMPTIONS),
             "lb_blended_pieces": {k: blended.get(k) for k in ("motion_s", "spans", "lb_blended_unmeasured",
-                                                                  "topp_sd_max", "topp_grid_stride")
+                                                                  "topp_sd_max", "topp_grid_stride", "topp_sd_ends", "topp_end_allowance_s")
                                   if k in blended},
             "time_breakdown_s": time_breakdown(self.rec.groups, 0.0, self.t),
             "time_by_stage_s": stage_times(self.rec.groups, 0.0, self.t),

@@ -145,7 +145,7 @@ def _blended(cfg: RecorderConfig, t: np.ndarray, q: np.ndarray, g, ev, diam: dic
     out = {"lb_blended_s": lb, "lb_blended_ratio": (makespan / lb if lb and makespan is not None else None),
            "lb_blended_assumptions": list(LB_BLENDED_ASSUMPTIONS),
            "lb_blended_pieces": {k: res[k] for k in ("motion_s", "spans", "lb_blended_contact_caps", "topp_sd_max",
-                                                     "topp_grid_stride") if k in res}}
+                                                     "topp_grid_stride", "topp_sd_ends", "topp_end_allowance_s") if k in res}}
     if lb is None:
         out["lb_blended_unmeasured"] = res.get("lb_blended_unmeasured", "not computed")
     return out
