@@ -42,6 +42,11 @@ ws: apt
 	@[ ! -L $(WS)/src/etasl_ros_control ] || rm $(WS)/src/etasl_ros_control
 	@mkdir -p $(WS)/src/etasl_ros_control
 	@find $(WS)/src/etasl_ros_control -maxdepth 1 -type l ! -exec test -e {} \; -delete
+	@# results/ too (tracked by its .keep): $(find etasl_ros_control)/results is then the repo's results/;
+	@# a real folder left there by an older workspace's launch moves over first
+	@mkdir -p $(ROOT)/results
+	@if [ -d $(WS)/src/etasl_ros_control/results ] && [ ! -L $(WS)/src/etasl_ros_control/results ]; then \
+	  cp -a $(WS)/src/etasl_ros_control/results/. $(ROOT)/results/ && rm -rf $(WS)/src/etasl_ros_control/results; fi
 	@for f in $(ROOT)/*; do ln -sfn $$f $(WS)/src/etasl_ros_control/; done
 	@cd $(WS) && flock $(WS)/.lock catkin_make -DCMAKE_BUILD_TYPE=Release -DPYTHON_EXECUTABLE=/usr/bin/python3 >$(WS)/catkin_make.log 2>&1 \
 	  || { tail -40 $(WS)/catkin_make.log; exit 1; }
