@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -201,3 +202,18 @@ def test_a_window_cut_while_the_robot_moves_still_has_a_bound_below_the_optimum(
     res = blended_lower_bound(t, q, vmax, amax)
     assert res["topp_sd_ends"] == 0.0 and res["topp_end_allowance_s"] > 0
     assert 0.9 * (t[-1] - t[0]) <= res["lb_blended_s"] <= t[-1] - t[0]
+
+
+def test_a_standstill_where_toppras_solver_returns_nan_still_has_a_bound(monkeypatch):
+    # 30 /joint_states samples of a CI run (rostest peg_sim, integrator, 8 ms): the robot creeps at rest
+    # (q' ~ 1e-6) just before a start at the acceleration limit; seidel's LP returned NaN at one grid point
+    # and the report's lb_blended_s was unmeasured ("TOPP-RA: no feasible traversal of the run's path")
+    import etasl_ros_control.sequence.lower_bound_topp as topp
+    d = np.load(Path(__file__).parent / "data" / "topp_seidel_nan.npz")
+    t, q, vmax, amax, period = d["t"], d["q"], d["vmax"], d["amax"], float(d["period"])
+    monkeypatch.setattr(topp, "_NAN_GRID_RETRIES", 0)
+    with pytest.raises(RuntimeError):           # the solver's NaN, without dropping its grid point
+        path_time_profile(t, q, vmax, amax, period_s=period, sd_ends=0.0)
+    monkeypatch.undo()
+    res = blended_lower_bound(t, q, vmax, amax, period_s=period)
+    assert 0.5 * (t[-1] - t[0]) < res["lb_blended_s"] <= t[-1] - t[0]

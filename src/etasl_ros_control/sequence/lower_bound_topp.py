@@ -158,6 +158,10 @@ def regular_times(t: np.ndarray, period_s: float) -> np.ndarray:
     return t[0] + np.concatenate([[0.0], np.cumsum(n) * period_s])
 
 
+#: rounds of dropping the grid points where TOPP-RA's seidel solver returned NaN (see path_time_profile)
+_NAN_GRID_RETRIES = 8
+
+
 def path_time_profile(t: Sequence[float], q: np.ndarray, vmax: Sequence[float], amax: Sequence[float],
                       sd_max: float = 20.0, limit_slack: float = 0.05, stride: int = 1,
                       period_s: Optional[float] = None, sd_ends: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
@@ -199,11 +203,23 @@ def path_time_profile(t: Sequence[float], q: np.ndarray, vmax: Sequence[float], 
             constraint.JointAccelerationConstraint(np.column_stack([-alim, alim]))]
     idx = np.unique(np.concatenate([np.arange(0, len(t), max(1, int(stride))), [len(t) - 1]]))
     grid = np.concatenate([[path.path_interval[0]], (t - t[0])[idx], [path.path_interval[1]]])
-    inst = algo.TOPPRA(cons, path, gridpoints=grid, solver_wrapper="seidel")
     # the run starts and ends at rest in joint space (q'(s) = 0 there), whatever ds/dt: the run's own
     # ds/dt = 1 at both ends keeps it a feasible profile of the discretised problem
     sd_ends = float(sd_ends)
-    _, sd, _ = inst.compute_parameterization(sd_ends, sd_ends, return_data=False)
+    for _ in range(_NAN_GRID_RETRIES + 1):
+        inst = algo.TOPPRA(cons, path, gridpoints=grid, solver_wrapper="seidel")
+        _, sd, _ = inst.compute_parameterization(sd_ends, sd_ends, return_data=False)
+        if sd is not None and np.all(np.isfinite(sd)):
+            break
+        # seidel's 2-D LP returns NaN at a grid point where the robot creeps at rest (q', q'' ~ 1e-6) just
+        # before a hard start (seen in CI: one NaN there empties every controllable set before it). Drop
+        # such points: fewer grid points only loosen the discretised constraints, so it stays a bound
+        K = inst.compute_controllable_sets(sd_ends, sd_ends)
+        bad = np.where(~np.all(np.isfinite(K), axis=1))[0]
+        bad = bad[(bad > 0) & (bad < len(grid) - 1)]
+        if not len(bad):
+            break
+        grid = np.delete(grid, bad)
     if sd is None or not np.all(np.isfinite(sd)):
         raise RuntimeError("TOPP-RA: no feasible traversal of the run's path")
     sd = np.maximum(np.asarray(sd, float), 0.0)
