@@ -37,8 +37,8 @@ from typing import Callable, Optional, Sequence
 
 import numpy as np
 
-__all__ = ["ASSUMPTIONS", "Span", "axial_law_time", "end_speed_allowance_s", "path_time_profile", "blended_lower_bound", "run_spans",
-           "task_contact_caps"]
+__all__ = ["ASSUMPTIONS", "Span", "axial_law_time", "end_speed_allowance_s", "path_time_profile",
+           "blended_lower_bound", "run_spans", "task_contact_caps"]
 
 #: what the bound assumes (copied into the report as ``lb_blended_assumptions``)
 ASSUMPTIONS = (
@@ -232,13 +232,10 @@ def path_time_profile(t: Sequence[float], q: np.ndarray, vmax: Sequence[float], 
     return grid + t[0], np.concatenate([[0.0], np.cumsum(dtau)])
 
 
-def end_speed_allowance_s(t: Sequence[float], q: np.ndarray, amax: Sequence[float], limit_slack: float = 0.05,
-                          period_s: Optional[float] = None) -> float:
+def end_speed_allowance_s(t: np.ndarray, q: np.ndarray, amax: Sequence[float], limit_slack: float = 0.05) -> float:
     """Time [s] to shed the run's joint speeds at its first and last sample at the (widened) acceleration
-    limits: the most a rest-to-rest traversal can lose against one that keeps those speeds at its ends."""
-    t, q = _dedup(np.asarray(t, float), np.asarray(q, float))
-    if period_s and len(t) > 1:
-        t = regular_times(t, float(period_s))
+    limits: the most a rest-to-rest traversal can lose against one that keeps those speeds at its ends.
+    ``t`` [s] increasing, without repeats (the path's own times, regularised where the stamps were)."""
     if len(t) < 2:
         return 0.0
     a = np.asarray(amax, float) * (1.0 + float(limit_slack))
@@ -269,18 +266,18 @@ def blended_lower_bound(t: Sequence[float], q: np.ndarray, vmax: Sequence[float]
         except RuntimeError:
             if k == len(tries) - 1:
                 raise
-    if period_s and len(t) > 1:     # the spans are in the stamps' time: map them onto the regular one
-        t_reg = regular_times(_dedup(np.asarray(t, float), np.asarray(q, float))[0], float(period_s))
-        t_raw = _dedup(np.asarray(t, float), np.asarray(q, float))[0]
-        spans = [dataclasses.replace(sp, t0_s=float(np.interp(sp.t0_s, t_raw, t_reg)),
-                                     t1_s=float(np.interp(sp.t1_s, t_raw, t_reg))) for sp in spans]
+    t_raw, q_path = _dedup(np.asarray(t, float), np.asarray(q, float))
+    t_path = regular_times(t_raw, float(period_s)) if period_s and len(t_raw) > 1 else t_raw
+    if t_path is not t_raw:     # the spans are in the stamps' time: map them onto the regular one
+        spans = [dataclasses.replace(sp, t0_s=float(np.interp(sp.t0_s, t_raw, t_path)),
+                                     t1_s=float(np.interp(sp.t1_s, t_raw, t_path))) for sp in spans]
     motion = float(tau[-1]) if len(tau) else 0.0
     allowance = 0.0
     if sd_ends == 0.0:
         # the traversal was made to start and end at rest where the run still moved: take off the longest
         # joint's time to shed (gain) the run's end speed at its limit, so the bound stays below any traversal
         # of the path that keeps the run's speeds at its ends (~0.1 ms at the sequence's 1e-3 rad/s tolerance)
-        allowance = end_speed_allowance_s(t, q, amax, limit_slack, period_s)
+        allowance = end_speed_allowance_s(t_path, q_path, amax, limit_slack)
         motion = max(0.0, motion - allowance)
     pieces, added = [], 0.0
     for sp in spans:
