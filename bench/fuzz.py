@@ -13,7 +13,7 @@ Prints one row per harness and, last, the JSON object it writes to results/bench
 ``{"harnesses": [{"name", "seconds", "execs", "execs_per_s", "crashes", "hangs", "peak_rss_mb", "corpus_kept",
 "artifacts"}], "engine": "atheris X"}``.
 
-Usage: .venv/bin/python bench/fuzz.py [--seconds S] [--only NAME,...] [--keep N] [--list]
+Usage: .venv/bin/python bench/fuzz.py [--seconds S] [--only NAME,...] [--merge] [--keep N] [--list]
 """
 from __future__ import annotations
 
@@ -117,6 +117,15 @@ def run_harness(name: str, seconds: int, timeout_s: int, keep: int) -> dict:
     return row
 
 
+def _version(dist: str) -> str:
+    """The installed distribution's version (atheris has no ``__version__``)."""
+    from importlib.metadata import PackageNotFoundError, version
+    try:
+        return version(dist)
+    except PackageNotFoundError:
+        return "?"
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seconds", type=int, default=120, help="fuzzing time per harness [s] (default 120)")
@@ -124,6 +133,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", default="", help="comma-separated harness names")
     ap.add_argument("--keep", type=int, default=24, help="corpus inputs kept per harness (default 24)")
     ap.add_argument("--out", default=str(ROOT / "results" / "bench-fuzz.json"))
+    ap.add_argument("--merge", action="store_true",
+                    help="keep the other harnesses' rows of --out (re-run some harnesses only)")
     ap.add_argument("--list", action="store_true")
     ap.add_argument("--child", help=argparse.SUPPRESS)
     ap.add_argument("--corpus", help=argparse.SUPPRESS)
@@ -153,8 +164,13 @@ def main(argv: list[str] | None = None) -> int:
               f"{r['hangs']:4d} {r['peak_rss_mb'] or 0:6d}", flush=True)
         for ln in r.get("log_tail", []):
             print("    " + ln)
-    out = {"harnesses": rows, "engine": f"atheris {getattr(atheris, '__version__', '?')} (libFuzzer)",
-           "timeout_s": a.timeout_s}
+    if a.merge and Path(a.out).exists():
+        new = {r["name"] for r in rows}
+        old = json.loads(Path(a.out).read_text()).get("harnesses") or []
+        order = list(fuzz_targets.HARNESSES)
+        rows = sorted([r for r in old if r.get("name") not in new] + rows,
+                      key=lambda r: order.index(r["name"]) if r.get("name") in order else len(order))
+    out = {"harnesses": rows, "engine": f"atheris {_version('atheris')} (libFuzzer)", "timeout_s": a.timeout_s}
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     from etasl_ros_control.jsonfile import write_json
     write_json(a.out, out)

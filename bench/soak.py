@@ -39,6 +39,7 @@ import glob
 import json
 import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -471,6 +472,16 @@ def summarise(rows: list, sampler: Sampler, warm_t, wall_s: float, tmp: str, rep
     }
 
 
+def _package_on_path() -> bool:
+    """roslaunch can find etasl_ros_control (the workspace is sourced)."""
+    import rospkg
+    try:
+        rospkg.RosPack().get_path("etasl_ros_control")
+    except rospkg.ResourceNotFound:
+        return False
+    return shutil.which("roslaunch") is not None
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--minutes", type=float, required=True, help="soak length (a run started is finished)")
@@ -484,6 +495,11 @@ def main(argv=None) -> None:
     a = ap.parse_args(argv)
     if a.minutes <= 0 or a.load < 0 or a.sample_s <= 0:
         ap.error("--minutes and --sample-s must be > 0, --load >= 0")
+    if not _package_on_path():
+        ap.error("the workspace is not sourced: run `source .ws/devel/setup.bash` first (make ws builds it)")
+    # SIGTERM (kill, a CI timeout) ends the soak like Ctrl-C: the finally in soak() shuts the stack down
+    # (a killed soak left its whole launch running at 250 Hz beside the next one)
+    signal.signal(signal.SIGTERM, lambda signum, frame: sys.exit(128 + signum))
     from cpu_load import CpuLoad, load_cpus
     with CpuLoad(load_cpus(a.load, max(os.sched_getaffinity(0)))) as load:
         policies = load.policies()
