@@ -10,11 +10,11 @@ jsonfile.write_json): makespans [s], per-file conversion wall time [s], per asse
 and the steal share of the run (timings vary with the host).
 
 Per assembly: ``makespan_free_s`` is the generated task run free-floating on the real solver (task time, no
-robot: cad.sim_run.run_free_assembly), ``placed_free`` every mate within 1e-4 m / 1e-3 rad at the end by the
-geometric check. ``sim`` (per robot) is the real path (``sim_runner``): cad.sim_launch.run_assembly_sim runs
+robot: cad.runs.sim_run.run_free_assembly), ``placed_free`` every mate within 1e-4 m / 1e-3 rad at the end by the
+geometric check. ``sim`` (per robot) is the real path (``sim_runner``): cad.runs.sim_launch.run_assembly_sim runs
 ``cad_assembly.launch robot:=<robot> mates:=<file>`` on a private ROS master (scene:=robot: the integrator,
 real-time paced; the task generated at launch; the cad sequence; the Robotiq simulator and driver; the parts
-in cad_robot_scene), then cad.placement.judge_placement judges the scene's final part poses against the
+in cad_robot_scene), then cad.runs.placement.judge_placement judges the scene's final part poses against the
 file's CAD poses (relative to the base part as it stands) within the generated task's tolerances.
 ``success_sim``: true when the sequence succeeded and every part asked was placed so; false with its reason;
 null with its reason when nothing could be judged or the run was not made (--no-sim). ``makespan_sim_s``:
@@ -35,7 +35,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "src"))
 
-from etasl_ros_control.cad.sim_run import CadSimConfig, run_cad_task_offline  # noqa: E402
+from etasl_ros_control.cad.runs.sim_run import CadSimConfig, run_cad_task_offline  # noqa: E402
 from etasl_ros_control.jsonfile import json_safe, write_json  # noqa: E402
 from etasl_ros_control.nodes.cad_to_task import run as cad_to_task  # noqa: E402
 from etasl_ros_control.sequence.offline import OfflineConfig, OfflinePegRun, make_solver  # noqa: E402
@@ -63,7 +63,7 @@ def _combined(sim: dict) -> tuple:
 
 def sim_figures(name: str, im, robots, tmp: Path, offset) -> dict:
     """Per robot: the assembly's generated task through cad_assembly.launch, judged by the placement judge."""
-    from etasl_ros_control.cad.sim_launch import run_assembly_sim
+    from etasl_ros_control.cad.runs.sim_launch import run_assembly_sim
     out = {}
     for robot in robots:
         out[robot] = run_assembly_sim(im, str(REPO / "config" / "cad" / f"{name}.step"), robot,
@@ -77,10 +77,10 @@ def sim_figures(name: str, im, robots, tmp: Path, offset) -> dict:
 
 def assembly_figures(tmp: Path, seed: int, names, robots, offset) -> dict:
     """Parts, DOF report, sequence, makespan and success of each multi-part assembly's generated task."""
-    from etasl_ros_control.cad.pipeline import import_assembly
-    from etasl_ros_control.cad.plan_report import plan_report
-    from etasl_ros_control.cad.sim_launch import SIM_RUNNER
-    from etasl_ros_control.cad.sim_run import run_free_assembly
+    from etasl_ros_control.cad.analysis.pipeline import import_assembly
+    from etasl_ros_control.cad.generation.plan_report import plan_report
+    from etasl_ros_control.cad.runs.sim_launch import SIM_RUNNER
+    from etasl_ros_control.cad.runs.sim_run import run_free_assembly
     out = {}
     for name in names:
         im = import_assembly(str(REPO / "config" / "cad" / f"{name}.step"))

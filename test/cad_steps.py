@@ -12,7 +12,7 @@ _spec = importlib.util.spec_from_file_location("make_step", CAD / "make_step.py"
 make_step = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(make_step)
 
-from etasl_ros_control.cad.step_writer import InstanceSpec, PartSpec, write_step  # noqa: E402
+from etasl_ros_control.cad.generation.step_writer import InstanceSpec, PartSpec, write_step  # noqa: E402
 
 
 def write(path: Path, name: str, parts: list[tuple[str, object]], placements: list[tuple[str, str, np.ndarray]]

@@ -167,7 +167,7 @@ def _mate_seeds() -> list[bytes]:
 
 
 def mates_target(data: bytes) -> None:
-    from etasl_ros_control.cad.mate_readers import read_mates
+    from etasl_ros_control.cad.readers.mate_readers import read_mates
     from etasl_ros_control.exceptions import EtaslError
     if not data:
         return
@@ -187,7 +187,7 @@ def _step_seeds() -> list[bytes]:
 
 
 def step_target(data: bytes) -> None:
-    from etasl_ros_control.cad.step_import import read_step_mates
+    from etasl_ros_control.cad.readers.step_import import read_step_mates
     from etasl_ros_control.exceptions import EtaslError
     path = _tmp() / "fuzz.step"
     path.write_bytes(data)

@@ -13,13 +13,13 @@ import pytest
 from conftest import requires_ros
 
 from etasl_ros_control import geometric3 as g3
-from etasl_ros_control.cad.analysis import analyse, format_report, mate_call
-from etasl_ros_control.cad.directions import aabb, assembly_directions, overlaps
-from etasl_ros_control.cad.geometry import check_assembly
-from etasl_ros_control.cad.mate_readers import read_mates
-from etasl_ros_control.cad.model import Assembly, Component, Mate, MateEntity
-from etasl_ros_control.cad.sequence import run_offline
-from etasl_ros_control.cad.task_generation import generate_task
+from etasl_ros_control.cad.analysis.dof_analysis import analyse, format_report, mate_call
+from etasl_ros_control.cad.analysis.directions import aabb, assembly_directions, overlaps
+from etasl_ros_control.cad.model.geometry import check_assembly
+from etasl_ros_control.cad.readers.mate_readers import read_mates
+from etasl_ros_control.cad.model.assembly import Assembly, Component, Mate, MateEntity
+from etasl_ros_control.cad.runs.sequence import run_offline
+from etasl_ros_control.cad.generation.task_generation import generate_task
 from etasl_ros_control.limits import JointLimitsArrays
 from etasl_ros_control.rotations import rpy_to_matrix
 from etasl_ros_control.nodes.cad_to_task import run as cli

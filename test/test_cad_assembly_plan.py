@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from etasl_ros_control.cad.pipeline import import_assembly
-from etasl_ros_control.cad.sim_run import run_free_assembly
+from etasl_ros_control.cad.analysis.pipeline import import_assembly
+from etasl_ros_control.cad.runs.sim_run import run_free_assembly
 from etasl_ros_control.nodes.cad_to_task import run
 
 CAD = Path(__file__).resolve().parents[1] / "config" / "cad"
@@ -77,8 +77,8 @@ def test_base_by_option_and_by_contacts(tmp_path, capsys):
 
 
 def test_a_locked_part_names_its_blockers(tmp_path):
-    from etasl_ros_control.cad.assembly_plan import plan_assembly
-    from etasl_ros_control.cad.mate_readers import read_mates
+    from etasl_ros_control.cad.analysis.assembly_plan import plan_assembly
+    from etasl_ros_control.cad.readers.mate_readers import read_mates
     from etasl_ros_control.exceptions import CadImportError
     asm = read_mates(str(CAD / "lug_hinge.step"))
     # a sweep that finds every other part in the way of every direction: nothing can be planned
@@ -92,7 +92,7 @@ def test_every_dof_driven_pin_ends_where_the_cad_has_it(tmp_path):
     (here 6 mm out along the axis), and the report states the values."""
     path = make_step.make("lug_hinge", tmp_path, pin_out_mm=6.0)
     im = import_assembly(str(path))
-    from etasl_ros_control.cad.plan_report import plan_report
+    from etasl_ros_control.cad.generation.plan_report import plan_report
     goals = plan_report(im)["goals"]
     assert goals["pin"]["translation x"] == pytest.approx(0.006, abs=1e-9)
     assert goals["pin"]["rotation x"] == pytest.approx(0.0, abs=1e-9)

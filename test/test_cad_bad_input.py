@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from etasl_ros_control.cad.mate_readers import read_mates
+from etasl_ros_control.cad.readers.mate_readers import read_mates
 from etasl_ros_control.exceptions import CadImportError
 from etasl_ros_control.nodes.cad_to_task import run
 
@@ -76,7 +76,7 @@ def test_step_syntax_errors_name_the_entity_and_line(tmp_path):
 
 
 def test_step_part_errors_name_the_product_entity(tmp_path):
-    from etasl_ros_control.cad import step_reader
+    from etasl_ros_control.cad.readers import step_reader
     text = (CAD / "hinge.step").read_text()
     names: dict = {}
     step_reader.check_step_syntax("hinge.step", text, names)

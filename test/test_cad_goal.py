@@ -10,13 +10,13 @@ import pytest
 import yaml
 
 from cad_steps import CAD, copy_shipped
-from etasl_ros_control.cad.analysis import analyse
-from etasl_ros_control.cad.directions import assembly_directions
-from etasl_ros_control.cad.geometry import check_assembly
-from etasl_ros_control.cad.goal import solve_goals
-from etasl_ros_control.cad.mate_readers import read_mates
-from etasl_ros_control.cad.sequence import run_offline
-from etasl_ros_control.cad.task_generation import generate_task
+from etasl_ros_control.cad.analysis.dof_analysis import analyse
+from etasl_ros_control.cad.analysis.directions import assembly_directions
+from etasl_ros_control.cad.model.geometry import check_assembly
+from etasl_ros_control.cad.analysis.goal import solve_goals
+from etasl_ros_control.cad.readers.mate_readers import read_mates
+from etasl_ros_control.cad.runs.sequence import run_offline
+from etasl_ros_control.cad.generation.task_generation import generate_task
 from etasl_ros_control.exceptions import CadImportError
 from etasl_ros_control.limits import JointLimitsArrays
 from etasl_ros_control.nodes.cad_to_task import run as cli

@@ -5,8 +5,8 @@ import math
 
 import pytest
 
-from etasl_ros_control.cad.inference import fit_description
-from etasl_ros_control.cad.iso_fits import iso_fit_text, iso_fits
+from etasl_ros_control.cad.readers.inference import fit_description
+from etasl_ros_control.cad.readers.iso_fits import iso_fit_text, iso_fits
 
 
 def test_thesis_zones_20_H9_d9():

@@ -92,7 +92,7 @@ def test_cad_assembly_launch_box_corner_on_ur5e(tmp_path):
     assert res["outcome"] == "succeeded", res["reason"]
     assert res["steps"][0] == "BOX_PICK_APPROACH" and res["steps"][-1] == "BOX_RETRACT"
     scene = res["scene"]
-    # the scene's goal: every mate within 1e-3 m / 1e-2 rad of the released pose (cad/robot_scene.py PLACE_TOL);
+    # the scene's goal: every mate within 1e-3 m / 1e-2 rad of the released pose (cad/runs/robot_scene.py PLACE_TOL);
     # on a quiet VM they came out within 5e-6 m, on a loaded one the grasp offset reached 2e-4 m
     assert scene["events"] == ["attach box", "release box"] and scene["completed"] and scene["ok"], scene
 
@@ -103,9 +103,9 @@ def test_cad_assembly_launch_multi_part_step_on_a_robot(tmp_path, robot):
     """A STEP assembly of four parts (base, two pins, a lid located by them) in robot mode: cad_to_task plans the
     order (base -> pin1 -> pin2 -> lid), the robot picks each part from its start pose with the Robotiq and
     inserts it along the reversed removal direction; the scene judges every mate from the released poses, and
-    the bench's judge (cad.sim_launch, the runner of bench/cad_step.py) every part's pose against its CAD pose."""
-    from etasl_ros_control.cad.pipeline import import_assembly
-    from etasl_ros_control.cad.sim_launch import run_assembly_sim
+    the bench's judge (cad.runs.sim_launch, the runner of bench/cad_step.py) every part's pose against its CAD pose."""
+    from etasl_ros_control.cad.analysis.pipeline import import_assembly
+    from etasl_ros_control.cad.runs.sim_launch import run_assembly_sim
     im = import_assembly(str(CAD / "pins_lid.step"))
     r = run_assembly_sim(im, str(CAD / "pins_lid.step"), robot, tmp_path, timeout_s=400)
     res = json.loads((tmp_path / "result.json").read_text())

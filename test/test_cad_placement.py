@@ -1,4 +1,4 @@
-"""cad.placement: the judge of a simulated assembly run (ROS-free): the scene's released part poses against the
+"""cad.runs.placement: the judge of a simulated assembly run (ROS-free): the scene's released part poses against the
 STEP file's CAD poses, within the generated task's tolerances; it fails a part off its pose, a part never
 released and a base the scene does not report, naming the part."""
 from __future__ import annotations
@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 from cad_steps import CAD
-from etasl_ros_control.cad.pipeline import import_assembly
-from etasl_ros_control.cad.placement import judge_placement, task_tolerances
-from etasl_ros_control.cad.preview import start_poses
-from etasl_ros_control.cad.robot_scene import RobotScene
-from etasl_ros_control.cad.task_generation import generate_task, write_task
+from etasl_ros_control.cad.analysis.pipeline import import_assembly
+from etasl_ros_control.cad.runs.placement import judge_placement, task_tolerances
+from etasl_ros_control.cad.runs.preview import start_poses
+from etasl_ros_control.cad.runs.robot_scene import RobotScene
+from etasl_ros_control.cad.generation.task_generation import generate_task, write_task
 
 
 @pytest.fixture(scope="module")

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 import yaml
 
-from etasl_ros_control.cad.mate_readers import convert, read_calc, read_mates, read_read
-from etasl_ros_control.cad.model import pose_matrix
-from etasl_ros_control.cad.neutral import assembly_to_dict, load_neutral, load_schema, save_neutral
+from etasl_ros_control.cad.readers.mate_readers import convert, read_calc, read_mates, read_read
+from etasl_ros_control.cad.model.assembly import pose_matrix
+from etasl_ros_control.cad.readers.neutral import assembly_to_dict, load_neutral, load_schema, save_neutral
 from etasl_ros_control.exceptions import CadImportError
 
 CAD = Path(__file__).resolve().parents[1] / "config" / "cad"

@@ -1,4 +1,4 @@
-"""cad.robot_scene: a part is caught only at its grasp frame, moves with the tool while held, stays where
+"""cad.runs.robot_scene: a part is caught only at its grasp frame, moves with the tool while held, stays where
 it is released, and the mates judge the placement (ROS-free)."""
 from __future__ import annotations
 
@@ -6,10 +6,10 @@ from pathlib import Path
 
 import numpy as np
 
-from etasl_ros_control.cad.directions import assembly_directions
-from etasl_ros_control.cad.mate_readers import read_mates
-from etasl_ros_control.cad.preview import start_poses
-from etasl_ros_control.cad.robot_scene import RobotScene
+from etasl_ros_control.cad.analysis.directions import assembly_directions
+from etasl_ros_control.cad.readers.mate_readers import read_mates
+from etasl_ros_control.cad.runs.preview import start_poses
+from etasl_ros_control.cad.runs.robot_scene import RobotScene
 
 BOX = Path(__file__).resolve().parents[1] / "config" / "cad" / "box_corner.mates.yaml"
 
@@ -86,8 +86,8 @@ def test_the_fixture_is_turned_so_no_part_goes_in_towards_the_robot():
     together from above, and box_corner's diagonal, keep 0."""
     import math
 
-    from etasl_ros_control.cad.pipeline import import_assembly
-    from etasl_ros_control.cad.robot_scene import reachable_yaw
+    from etasl_ros_control.cad.analysis.pipeline import import_assembly
+    from etasl_ros_control.cad.runs.robot_scene import reachable_yaw
     cad = BOX.parent
     for name, want in (("lug_hinge.step", math.pi / 2), ("pins_lid.step", 0.0), ("box_corner.mates.yaml", 0.0)):
         im = import_assembly(str(cad / name))

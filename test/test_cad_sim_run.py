@@ -6,9 +6,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from etasl_ros_control.cad.geometry import check_assembly
-from etasl_ros_control.cad.mate_readers import read_mates
-from etasl_ros_control.cad.sim_run import CadSimConfig, run_cad_task_offline
+from etasl_ros_control.cad.model.geometry import check_assembly
+from etasl_ros_control.cad.readers.mate_readers import read_mates
+from etasl_ros_control.cad.runs.sim_run import CadSimConfig, run_cad_task_offline
 from etasl_ros_control.nodes.cad_to_task import run as cli
 from etasl_ros_control.solver import SolverConfig
 

@@ -11,12 +11,12 @@ import pytest
 import yaml
 
 from cad_steps import CAD, copy_shipped, make_step, write
-from etasl_ros_control.cad.analysis import analyse, format_report
-from etasl_ros_control.cad.inference import Tolerances, infer_mates
-from etasl_ros_control.cad.mate_readers import read_mates
-from etasl_ros_control.cad.neutral import load_neutral
-from etasl_ros_control.cad.step_import import read_step_mates
-from etasl_ros_control.cad.step_reader import read_step
+from etasl_ros_control.cad.analysis.dof_analysis import analyse, format_report
+from etasl_ros_control.cad.readers.inference import Tolerances, infer_mates
+from etasl_ros_control.cad.readers.mate_readers import read_mates
+from etasl_ros_control.cad.readers.neutral import load_neutral
+from etasl_ros_control.cad.readers.step_import import read_step_mates
+from etasl_ros_control.cad.readers.step_reader import read_step
 from etasl_ros_control.exceptions import CadImportError
 from etasl_ros_control.nodes.cad_to_task import run as cli
 
@@ -330,7 +330,7 @@ def test_neutral_file_from_step_round_trips(tmp_path, capsys):
 def test_absurd_coordinates_are_judged_in_the_file_unit(tmp_path):
     """4e4 inch (1016 m) is beyond 1e6 mm; 4e4 in a millimetre file (40 m) is not."""
     import re as _re
-    from etasl_ros_control.cad.step_reader import check_step_syntax
+    from etasl_ros_control.cad.readers.step_reader import check_step_syntax
     for unit, bad in (("INCH", True), ("MM", False)):
         p = ms.make("hinge", tmp_path, file_name=f"h_{unit}.step", unit=unit)
         text = p.read_text()

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from cad_steps import CAD, make_step as ms, write
-from etasl_ros_control.cad.directions import assembly_directions
-from etasl_ros_control.cad.mate_readers import read_mates
-from etasl_ros_control.cad.step_import import read_step_mates
-from etasl_ros_control.cad.step_reader import read_step
-from etasl_ros_control.cad.sweep_directions import _Sweep, removal_flags, sweep_free
+from etasl_ros_control.cad.analysis.directions import assembly_directions
+from etasl_ros_control.cad.readers.mate_readers import read_mates
+from etasl_ros_control.cad.readers.step_import import read_step_mates
+from etasl_ros_control.cad.readers.step_reader import read_step
+from etasl_ros_control.cad.analysis.sweep_directions import _Sweep, removal_flags, sweep_free
 from etasl_ros_control.exceptions import CadImportError
 
 

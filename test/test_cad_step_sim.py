@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from cad_steps import CAD
-from etasl_ros_control.cad.geometry import check_assembly
-from etasl_ros_control.cad.mate_readers import read_mates
-from etasl_ros_control.cad.meshing import read_stl, tessellate, write_part_meshes, write_stl
-from etasl_ros_control.cad.sim_run import CadSimConfig, run_cad_task_offline
+from etasl_ros_control.cad.model.geometry import check_assembly
+from etasl_ros_control.cad.readers.mate_readers import read_mates
+from etasl_ros_control.cad.generation.meshing import read_stl, tessellate, write_part_meshes, write_stl
+from etasl_ros_control.cad.runs.sim_run import CadSimConfig, run_cad_task_offline
 from etasl_ros_control.nodes.cad_to_task import run as cli
 from etasl_ros_control.solver import SolverConfig
 
@@ -76,7 +76,7 @@ def test_stl_files_per_part_shared_by_instances(tmp_path):
 def test_preview_markers_use_the_meshes(tmp_path):
     pytest.importorskip("visualization_msgs")
     import rospy  # noqa: F401  (genpy time for the stamp)
-    from etasl_ros_control.cad.preview import _markers
+    from etasl_ros_control.cad.runs.preview import _markers
     asm = read_mates(CAD / "hinge.step")
     files = write_part_meshes(asm, tmp_path)
     poses = {n: c.T_asm_comp for n, c in asm.components.items()}

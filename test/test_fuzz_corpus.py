@@ -81,7 +81,7 @@ def test_step_file_that_crashes_open_cascade_is_an_import_error(tmp_path):
     """An entity of an unknown type (CARTESIAN_POINT misspelt) that another entity refers to kills Open
     CASCADE with SIGSEGV; the reader runs it in a child first and names it."""
     from fuzz_targets import REPO
-    from etasl_ros_control.cad.step_reader import read_step
+    from etasl_ros_control.cad.readers.step_reader import read_step
     from etasl_ros_control.exceptions import CadImportError
     text = (REPO / "config" / "cad" / "hinge.step").read_text()
     good = "#236 = CARTESIAN_POINT('',(9.223420039979,0.))"

@@ -44,7 +44,7 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parents[1] / "src"))
 
-from etasl_ros_control.cad.step_writer import InstanceSpec, PartSpec, write_step  # noqa: E402
+from etasl_ros_control.cad.generation.step_writer import InstanceSpec, PartSpec, write_step  # noqa: E402
 
 GREY, STEEL, ORANGE, BLUE = (0.55, 0.57, 0.62), (0.75, 0.76, 0.8), (0.9, 0.5, 0.1), (0.2, 0.45, 0.8)
 

@@ -1,5 +1,5 @@
 """``cad_to_task preview``: the free-floating run of a generated task, parts drawn in rviz (the ROS adapter of
-:mod:`..cad.preview`; parameters and topics are documented there)."""
+:mod:`..cad.runs.preview`; parameters and topics are documented there)."""
 from __future__ import annotations
 
 import os
@@ -13,9 +13,9 @@ __all__ = ["main"]
 
 def _free_solver(rospy, im):
     """The generated task in free mode on a started solver, the parts at their seeded start poses."""
-    from ..cad.meshing import write_part_meshes
-    from ..cad.preview import start_poses
-    from ..cad.task_generation import generate_task, write_task
+    from ..cad.generation.meshing import write_part_meshes
+    from ..cad.runs.preview import start_poses
+    from ..cad.generation.task_generation import generate_task, write_task
     from ..limits import JointLimitsArrays
     from ..solver import SolverConfig, TaskSolver
     from ..task import TaskContext
@@ -41,8 +41,8 @@ def _free_solver(rospy, im):
 
 def _play(rospy, asm, solver, steps, W, meshes, pub) -> tuple[bool, float, dict]:
     """Run the steps in ROS time (``~speed``), markers at ``~rate_hz``; (completed, task time [s], final poses)."""
-    from ..cad.preview import _markers
-    from ..cad.sequence import frame_from_flat
+    from ..cad.runs.preview import _markers
+    from ..cad.runs.sequence import frame_from_flat
     frame_id = rospy.get_param("~frame_id", "base_link")
     speed = float(rospy.get_param("~speed", 1.0))
     every = max(1, int(round(1.0 / (0.004 * float(rospy.get_param("~rate_hz", 25.0))))))
@@ -85,8 +85,8 @@ def main() -> None:
     from std_msgs.msg import String
     from visualization_msgs.msg import MarkerArray
 
-    from ..cad.geometry import check_assembly
-    from ..cad.pipeline import import_assembly
+    from ..cad.model.geometry import check_assembly
+    from ..cad.analysis.pipeline import import_assembly
     from ..jsonfile import write_json
     rospy.init_node("cad_preview")
     im = import_assembly(rospy.get_param("~mates"))       # the planned order, base and directions

@@ -1,5 +1,5 @@
 """``cad_to_task robot_scene``: the assembly's parts in front of a robot, moved by its gripper and judged by the
-mates (the ROS adapter of :mod:`..cad.robot_scene`; parameters and topics are documented there)."""
+mates (the ROS adapter of :mod:`..cad.runs.robot_scene`; parameters and topics are documented there)."""
 from __future__ import annotations
 
 import json
@@ -34,7 +34,7 @@ def _camera_base_offset(rospy) -> np.ndarray:
 
 def _origin_yaw(rospy, asm, dirs) -> float:
     """``~origin_yaw`` [rad] about the robot base's z, or ``auto`` (default): no part inserted towards the robot."""
-    from ..cad.robot_scene import reachable_yaw
+    from ..cad.runs.robot_scene import reachable_yaw
     v = rospy.get_param("~origin_yaw", "auto")
     if v == "auto":
         return reachable_yaw(asm, {p: d.insertion for p, d in dirs.items()})
@@ -102,7 +102,7 @@ def _run(rospy, asm, scene, fk, lock: threading.Lock, st: dict, pubs: dict) -> N
     """The scene loop: the held part follows the tool; the object position and the state when they change."""
     from std_msgs.msg import Float64, String
 
-    from ..cad.preview import _markers
+    from ..cad.runs.preview import _markers
     counts = float(rospy.get_param("~object_counts", 120.0))      # finger position on the part [0..255]
     rate = rospy.Rate(float(rospy.get_param("~rate_hz", 50.0)))
     last_text, last_obj = None, None
@@ -132,9 +132,9 @@ def _run(rospy, asm, scene, fk, lock: threading.Lock, st: dict, pubs: dict) -> N
 def main() -> None:
     import rospy
 
-    from ..cad.pipeline import import_assembly
-    from ..cad.preview import start_poses
-    from ..cad.robot_scene import RobotScene, _ToolFk
+    from ..cad.analysis.pipeline import import_assembly
+    from ..cad.runs.preview import start_poses
+    from ..cad.runs.robot_scene import RobotScene, _ToolFk
     from ..kinematics.chain import tool_link_of
     rospy.init_node("cad_robot_scene")
     im = import_assembly(rospy.get_param("~mates"))       # the planned order, base and directions

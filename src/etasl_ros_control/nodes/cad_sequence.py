@@ -1,5 +1,5 @@
 """``cad_to_task sequence``: the SMACH machine of a generated task on the ROS stack (the ROS adapter of
-:mod:`..cad.ros_sequence`, where the machine is built; parameters and topics are documented there)."""
+:mod:`..cad.runs.ros_sequence`, where the machine is built; parameters and topics are documented there)."""
 from __future__ import annotations
 
 import json
@@ -10,8 +10,8 @@ __all__ = ["main"]
 
 
 def _machine(rospy, g: dict, controller: str, done_steps: list):
-    """The CAD machine of the task's SEQUENCE (:func:`..cad.ros_sequence.build_cad_machine`) and its stop flag."""
-    from ..cad.ros_sequence import build_cad_machine, make_scan_and_wait
+    """The CAD machine of the task's SEQUENCE (:func:`..cad.runs.ros_sequence.build_cad_machine`) and its stop flag."""
+    from ..cad.runs.ros_sequence import build_cad_machine, make_scan_and_wait
     from ..sequence.states import EventListener, GripperCommand, StopFlag
     steps = list(g["SEQUENCE"])
     parts = rospy.get_param("~parts", [f"peg_{i}" for i in range(1, 6)] + ["bar"])

@@ -14,20 +14,20 @@ when present) or a STEP assembly ``<asm>.step``/``.stp`` (mates inferred from
 the geometry, ``<asm>.step.yaml`` as its side file), prints the DOF report
 ("DOF removed", "DOF left" per component pair) and every assumption made,
 warns (stderr) where the CAD poses violate the mates (the goal is then solved
-from them, :mod:`..cad.goal`), and writes the task file (overwriting it).
+from them, :mod:`..cad.analysis.goal`), and writes the task file (overwriting it).
 ``--neutral`` also writes the assembly in the neutral format (the converter);
-``--report-json`` the report as JSON (:mod:`..cad.plan_report`: parts, base, pairs,
+``--report-json`` the report as JSON (:mod:`..cad.generation.plan_report`: parts, base, pairs,
 removal directions, blocked_by, sequence, precedence, goals of the free DOFs).
-The assembly order and the base part come from :mod:`..cad.assembly_plan`.
+The assembly order and the base part come from :mod:`..cad.analysis.assembly_plan`.
 Exit code 0 on success, 2 on a bad file (``file:line: reason``, nothing
 written); a closed stdout is not an error.
 
 ``rosrun etasl_ros_control cad_to_task sequence _task_file:=<task file>`` runs
-the task's SMACH sequence as a ROS node instead (:mod:`..cad.ros_sequence`);
+the task's SMACH sequence as a ROS node instead (:mod:`..cad.runs.ros_sequence`);
 ``cad_to_task preview _mates:=<file>`` a free-floating run with the parts drawn
-in rviz and the kinematic check (:mod:`..cad.preview`); ``cad_to_task robot_scene
+in rviz and the kinematic check (:mod:`..cad.runs.preview`); ``cad_to_task robot_scene
 _mates:=<file>`` the parts in front of a robot, moved by its gripper and judged by
-the mates (:mod:`..cad.robot_scene`, ``cad_assembly.launch scene:=robot``).
+the mates (:mod:`..cad.runs.robot_scene`, ``cad_assembly.launch scene:=robot``).
 """
 from __future__ import annotations
 
@@ -58,8 +58,8 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _print_report(im, report: dict, directions_text: list[str], assumptions: list[str]) -> None:
-    from ..cad.analysis import format_report
-    from ..cad.plan_report import format_plan
+    from ..cad.analysis.dof_analysis import format_report
+    from ..cad.generation.plan_report import format_plan
     print(format_report(im.report))
     print("Insertion directions (assembly frame):")
     for line in directions_text:
@@ -72,15 +72,15 @@ def _print_report(im, report: dict, directions_text: list[str], assumptions: lis
 
 
 def _write_outputs(a, im, assumptions: list[str]) -> int:
-    from ..cad.neutral import save_neutral
-    from ..cad.task_generation import generate_lua_task, generate_task, task_format, write_task
+    from ..cad.readers.neutral import save_neutral
+    from ..cad.generation.task_generation import generate_lua_task, generate_task, task_format, write_task
     if a.neutral:
         save_neutral(im.asm, a.neutral)
         print(f"wrote {a.neutral}")
     if a.urdf:
         from pathlib import Path
 
-        from ..cad.meshing import assembly_urdf, write_part_meshes
+        from ..cad.generation.meshing import assembly_urdf, write_part_meshes
         if not any(c.brep is not None for c in im.asm.components.values()):
             print(f"cad_to_task: {a.mates}: --urdf needs a STEP assembly (a mate file has no part shapes)",
                   file=sys.stderr)
@@ -96,9 +96,9 @@ def _write_outputs(a, im, assumptions: list[str]) -> int:
 
 
 def run(argv: Sequence[str]) -> int:
-    from ..cad.goal import format_goals
-    from ..cad.pipeline import import_assembly
-    from ..cad.plan_report import plan_report, write_json
+    from ..cad.analysis.goal import format_goals
+    from ..cad.analysis.pipeline import import_assembly
+    from ..cad.generation.plan_report import plan_report, write_json
     ap = _parser()
     a = ap.parse_args(strip_ros_args(argv))
     if not a.output and not a.neutral and not a.urdf and not a.report_json:
@@ -163,17 +163,17 @@ def main() -> None:
     sys.stdout = _PipeTolerantStdout(sys.stdout)
     argv = strip_ros_args(sys.argv[1:])
     if argv[:1] == ["sequence"]:
-        # the generated task's SMACH sequence as a ROS node (see nodes.cad_sequence, cad.ros_sequence; launch/cad_assembly.launch)
+        # the generated task's SMACH sequence as a ROS node (see nodes.cad_sequence, cad.runs.ros_sequence; launch/cad_assembly.launch)
         from .cad_sequence import main as sequence_main
         sequence_main()
         return
     if argv[:1] == ["robot_scene"]:
-        # the parts in front of any robot, moved by its gripper (see nodes.cad_robot_scene, cad.robot_scene; launch/cad_assembly.launch)
+        # the parts in front of any robot, moved by its gripper (see nodes.cad_robot_scene, cad.runs.robot_scene; launch/cad_assembly.launch)
         from .cad_robot_scene import main as robot_scene_main
         robot_scene_main()
         return
     if argv[:1] == ["preview"]:
-        # free-floating run with the parts drawn in rviz (see nodes.cad_preview, cad.preview; launch/cad_assembly.launch)
+        # free-floating run with the parts drawn in rviz (see nodes.cad_preview, cad.runs.preview; launch/cad_assembly.launch)
         from .cad_preview import main as preview_main
         preview_main()
         return

@@ -25,7 +25,7 @@ status and grasps a few ms later), as ``JUDGE_GRASP_i`` waits for the scene on t
 
 ``overlap=False`` runs the at-rest grasp and release instead (close after the close-in, the fixed
 ``gripper_time_s`` per action, the retract after it): the sequence a generated task's ``SEQUENCE`` runs
-(:mod:`etasl_ros_control.cad.sim_run`), to compare tasks like with like.
+(:mod:`etasl_ros_control.cad.runs.sim_run`), to compare tasks like with like.
 
 Time is simulated time [s]; nothing here sleeps. Used to tune the task
 (``bench/peg_offline.py``), by ``bench/peg.py`` and by the tests.

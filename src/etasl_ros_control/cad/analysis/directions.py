@@ -29,8 +29,8 @@ import dataclasses
 
 import numpy as np
 
-from ..exceptions import CadImportError
-from .model import Assembly, Component, kind_in_mate
+from ...exceptions import CadImportError
+from ..model.assembly import Assembly, Component, kind_in_mate
 
 __all__ = ["Direction", "assembly_directions", "DEFAULT_STANDOFF", "STEP", "MARGIN", "aabb", "overlaps"]
 

@@ -17,7 +17,7 @@ defaults below, and every such default is recorded in
 * distance/angle value and flipped state: measured in the assembled state;
 * insertion direction of the ``dir`` line's component: minus the removal
   direction (when exactly one axis is free; otherwise left to the heuristic);
-  every other part: derived later by ``cad.directions``.
+  every other part: derived later by ``cad.analysis.directions``.
 
 Bad files (unknown mate or entity code, wrong field count, non-numeric value,
 zero direction, unknown component, inconsistent units) raise
@@ -33,10 +33,10 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..rotations import rpy_to_matrix
-from ..exceptions import CadImportError
-from .geometry import measure_value
-from .model import (ALIGNMENTS, MATE_TYPES, REF_TYPES, Assembly, Component, Mate, MateEntity, Primitive,
+from ...rotations import rpy_to_matrix
+from ...exceptions import CadImportError
+from ..model.geometry import measure_value
+from ..model.assembly import (ALIGNMENTS, MATE_TYPES, REF_TYPES, Assembly, Component, Mate, MateEntity, Primitive,
                     mate_problem, quat_to_matrix, unit)
 from .neutral import load_neutral, load_yaml, save_neutral
 

@@ -4,7 +4,7 @@ For assemblies the simulated peg cell does not know: every part is a
 free-floating body (the task's "free" mode); the run starts each part
 0.2 m out along its removal direction with a seeded offset and tilt (as the
 tests do), plays the task's ``SEQUENCE`` in ROS time, publishes the parts as
-markers (a STEP assembly's parts as their tessellated shapes, :mod:`.meshing`; mate
+markers (a STEP assembly's parts as their tessellated shapes, :mod:`..generation.meshing`; mate
 files' parts as their box / cylinder primitives) and finally the kinematic check of every mate (1e-4 m / 1e-3 rad).
 
 :ROS Parameters:
@@ -28,7 +28,7 @@ __all__ = ["start_poses"]
 def start_poses(asm, dirs, W: np.ndarray, seed: int, out: float = 0.2) -> dict[str, np.ndarray]:
     """Start pose (world) of every moving part: assembled pose moved ``out`` [m] along its removal
     direction, plus a seeded offset (+-0.05 m) and tilt (+-0.3 rad)."""
-    from ..rotations import rpy_to_matrix
+    from ...rotations import rpy_to_matrix
     rng = np.random.default_rng(seed)
     Tb_inv = np.linalg.inv(asm.components[asm.base].T_asm_comp)
     res = {}
@@ -48,7 +48,7 @@ def _markers(asm, poses: dict[str, np.ndarray], frame_id: str, stamp, meshes: di
     from std_msgs.msg import ColorRGBA
     from visualization_msgs.msg import Marker, MarkerArray
 
-    from .model import matrix_to_quat
+    from ..model.assembly import matrix_to_quat
     arr = MarkerArray()
     k = 0
     for name, comp in asm.components.items():

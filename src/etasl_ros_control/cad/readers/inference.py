@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 
 from .iso_fits import iso_fit_text
-from .model import Mate, MateEntity
+from ..model.assembly import Mate, MateEntity
 from .step_reader import MM, Feature, StepAssembly, StepComponent, feature_in_assembly
 
 __all__ = ["Tolerances", "InferredMate", "infer_mates", "fit_description"]
@@ -95,11 +95,10 @@ def _world(f: Feature, c: StepComponent) -> tuple[np.ndarray, np.ndarray]:
 
 def _located(shape: Any, T: np.ndarray) -> Any:
     """``shape`` (mm, part frame) placed by T (m) in the assembly (mm)."""
-    from OCP.TopLoc import TopLoc_Location
-    from .step_writer import _trsf
+    from ..model.occ_shapes import located
     Tm = T.copy()
     Tm[:3, 3] /= MM
-    return shape.Moved(TopLoc_Location(_trsf(Tm)))
+    return located(shape, Tm)
 
 
 def _bbox(c: StepComponent, gap: float) -> tuple[np.ndarray, np.ndarray]:

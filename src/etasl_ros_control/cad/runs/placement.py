@@ -23,8 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from ..rotations import quat_to_matrix
-from .model import Assembly
+from ...rotations import quat_to_matrix
+from ..model.assembly import Assembly
 
 __all__ = ["PartTolerance", "task_tolerances", "judge_placement"]
 

@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from .model import Assembly, Mate, kind_in_mate
+from .assembly import Assembly, Mate, kind_in_mate
 
 __all__ = ["ResolvedMate", "resolve_mate", "mate_error", "check_assembly", "measure_value", "point_line_distance"]
 

@@ -30,8 +30,8 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import CadImportError
-from .model import Assembly, kind_in_mate
+from ...exceptions import CadImportError
+from ..model.assembly import Assembly, kind_in_mate
 
 __all__ = ["sweep_hits", "sweep_free", "removal_flags", "sweep_assembly_directions", "STEP_MM", "CLEAR_MM", "AXES"]
 
@@ -46,11 +46,10 @@ AXES = {"x+": (1, 0, 0), "x-": (-1, 0, 0), "y+": (0, 1, 0), "y-": (0, -1, 0), "z
 
 
 def _located(shape: Any, T_m: np.ndarray, shift_mm: np.ndarray | None = None) -> Any:
-    from OCP.TopLoc import TopLoc_Location
-    from .step_writer import _trsf
+    from ..model.occ_shapes import located
     T = T_m.copy()
     T[:3, 3] = T[:3, 3] * 1e3 + (0 if shift_mm is None else shift_mm)
-    return shape.Moved(TopLoc_Location(_trsf(T)))
+    return located(shape, T)
 
 
 def _bbox(shape: Any) -> tuple[np.ndarray, np.ndarray]:

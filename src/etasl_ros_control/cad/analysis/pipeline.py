@@ -9,12 +9,12 @@ import dataclasses
 
 import numpy as np
 
-from .analysis import DofReport, analyse
+from .dof_analysis import DofReport, analyse
 from .assembly_plan import AssemblyPlan, apply_plan, plan_assembly
 from .directions import Direction, assembly_directions
 from .goal import Goal, solve_goals
-from .mate_readers import read_mates
-from .model import Assembly
+from ..readers.mate_readers import read_mates
+from ..model.assembly import Assembly
 
 __all__ = ["Imported", "import_assembly"]
 

@@ -12,7 +12,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..exceptions import TaskDefinitionError
+from ...exceptions import TaskDefinitionError
 
 __all__ = ["Step", "OfflineResult", "run_offline", "frame_from_flat"]
 

@@ -33,8 +33,8 @@ from typing import Callable
 
 import numpy as np
 
-from ..exceptions import CadImportError
-from .model import Assembly, kind_in_mate
+from ...exceptions import CadImportError
+from ..model.assembly import Assembly, kind_in_mate
 
 __all__ = ["AssemblyPlan", "plan_assembly", "apply_plan", "liaison_graph", "choose_base", "EXACT_PARTS"]
 

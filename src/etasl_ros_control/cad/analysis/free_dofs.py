@@ -17,7 +17,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation as SciRot
 
 from .goal import Goal, _rows
-from .model import Assembly
+from ..model.assembly import Assembly
 
 __all__ = ["FreeDof", "free_dofs"]
 

@@ -36,10 +36,10 @@ from typing import Any
 
 import numpy as np
 
-from ..rotations import rpy_to_matrix
-from ..exceptions import CadImportError
+from ...rotations import rpy_to_matrix
+from ...exceptions import CadImportError
 from .inference import Tolerances
-from .model import MATE_TYPES, ALIGNMENTS, MateEntity, quat_to_matrix, unit
+from ..model.assembly import MATE_TYPES, ALIGNMENTS, MateEntity, quat_to_matrix, unit
 from .step_reader import MAX_COORDINATE_MM, MM, Feature, StepAssembly, StepComponent, feature_in_assembly
 
 __all__ = ["StepSide", "NamedMate", "load_step_side", "side_file_for_step", "resolve_selector", "KINDS"]

@@ -42,8 +42,8 @@ def build_cad_machine(steps: Sequence[tuple], controller: str, listener, stop, s
     """
     import smach
 
-    from ..sequence.machine import add_stop_state, sequence_machine
-    from ..sequence.states import ActivateCmd, Callback
+    from ...sequence.machine import add_stop_state, sequence_machine
+    from ...sequence.states import ActivateCmd, Callback
     svc = f"/{controller}/activate_cmd"
     sm = sequence_machine()
     ab = {"aborted": "STOP", "preempted": "preempted"}
@@ -111,7 +111,7 @@ def make_scan_and_wait():
     import rospy
     from geometry_msgs.msg import Pose
 
-    from ..sequence.states import ScanRequest
+    from ...sequence.states import ScanRequest
 
     class ScanAndWait(ScanRequest):
         def __init__(self, controller: str, inputs: Sequence[str], wait_s: float = 5.0, **kw):
@@ -149,7 +149,7 @@ def make_scan_and_wait():
 def _all_off(service: str, groups: Sequence[str]) -> None:
     import rospy
 
-    from ..srv import Command
+    from ...srv import Command
     try:
         rospy.wait_for_service(service, timeout=1.0)
         rospy.ServiceProxy(service, Command)(" ".join(f"-{g}" for g in groups))

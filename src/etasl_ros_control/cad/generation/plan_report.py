@@ -11,8 +11,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from .free_dofs import free_dofs
-from ..jsonfile import write_json
+from ..analysis.free_dofs import free_dofs
+from ...jsonfile import write_json
 
 __all__ = ["plan_report", "format_plan", "write_json"]   # write_json: the CAD flow's one JSON writer
 
@@ -22,7 +22,7 @@ def _r(x: float) -> float:
 
 
 def plan_report(im) -> dict[str, Any]:
-    """The report dict of an :class:`~.pipeline.Imported` assembly."""
+    """The report dict of an :class:`~..analysis.pipeline.Imported` assembly."""
     plan = im.plan
     free = free_dofs(im.asm, im.goals)
     return {

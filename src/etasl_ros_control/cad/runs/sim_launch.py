@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 from typing import Any, Optional, Sequence
 
-from ..launching import free_port, isolated_ros_env, run_launch
+from ...launching import free_port, isolated_ros_env, run_launch
 from .placement import judge_placement, task_tolerances
 
 __all__ = ["SIM_RUNNER", "run_assembly_sim"]
@@ -37,7 +37,7 @@ def run_assembly_sim(im, mates_file: str, robot: str, work: Path, timeout_s: flo
     """Run ``mates_file``'s generated task on ``robot`` (kr6 | ur5e) in simulation and judge it.
 
     Args:
-        im: the file imported (:func:`.pipeline.import_assembly`): its CAD poses are the judge's goal.
+        im: the file imported (:func:`..analysis.pipeline.import_assembly`): its CAD poses are the judge's goal.
         mates_file: the STEP / mate file handed to the launch.
         work: a fresh folder for the task file, the result and the ROS logs.
         timeout_s: wall time after which the launch is stopped [s].

@@ -1,4 +1,4 @@
-"""A STEP assembly -> the mate model (:class:`~.model.Assembly`): read, infer the mates, apply the side file.
+"""A STEP assembly -> the mate model (:class:`~..model.assembly.Assembly`): read, infer the mates, apply the side file.
 
 Steps: :func:`.step_reader.read_step` (tree, placements, features, mm -> m),
 :func:`.inference.infer_mates` (contacts in the assembled state), the side
@@ -15,10 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..exceptions import CadImportError
-from .geometry import measure_value
+from ...exceptions import CadImportError
+from ..model.geometry import measure_value
 from .inference import InferredMate, infer_mates
-from .model import Assembly, Component, Mate, mate_problem
+from ..model.assembly import Assembly, Component, Mate, mate_problem
 from .step_reader import read_step
 from .step_side import StepSide, load_step_side, resolve_selector, side_file_for_step
 

@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import CadImportError
+from ...exceptions import CadImportError
 
 __all__ = ["Feature", "StepPart", "StepComponent", "StepAssembly", "read_step", "check_step_syntax",
            "MAX_COORDINATE_MM", "MM", "feature_in_assembly"]
@@ -600,7 +600,7 @@ def _read_occ(path: str, names: dict[str, tuple[int, str]]) -> StepAssembly:
     from OCP.TDocStd import TDocStd_Document
     from OCP.XCAFApp import XCAFApp_Application
     from OCP.XCAFDoc import XCAFDoc_DocumentTool
-    from .step_writer import quiet_occ
+    from ..model.occ_shapes import quiet_occ
     quiet_occ()
     STEPCAFControl_Controller.Init_s()
     Interface_Static.SetCVal_s("xstep.cascade.unit", "MM")

@@ -22,11 +22,11 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from .. import geometric3 as g3
-from ..expressions import Frame, Vector, constant, rot_x, rot_y, rot_z, vector
-from ..task.context import TaskContext
-from .geometry import ResolvedMate, check_assembly, resolve_mate
-from .model import Assembly, Mate
+from ... import geometric3 as g3
+from ...expressions import Frame, Vector, constant, rot_x, rot_y, rot_z, vector
+from ...task.context import TaskContext
+from ..model.geometry import ResolvedMate, check_assembly, resolve_mate
+from ..model.assembly import Assembly, Mate
 
 __all__ = ["MateCall", "mate_call", "PairReport", "DofReport", "analyse", "format_report"]
 

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from .model import Assembly
+from ..model.assembly import Assembly
 
 __all__ = ["tessellate", "write_stl", "read_stl", "write_part_meshes", "assembly_urdf", "LINEAR_DEFLECTION_MM",
            "ANGULAR_DEFLECTION_RAD"]
@@ -120,7 +120,7 @@ def assembly_urdf(asm: Assembly, files: dict[str, Path], poses: dict[str, np.nda
     goal poses), visual and collision geometry its STL mesh (``file://``, metres), the STEP colour."""
     from xml.sax.saxutils import quoteattr
 
-    from ..devices.peg_geometry import matrix_to_rpy
+    from ...devices.peg_geometry import matrix_to_rpy
     poses = poses or {}
     base = asm.base
     Tb_inv = np.linalg.inv(poses.get(base, asm.components[base].T_asm_comp))

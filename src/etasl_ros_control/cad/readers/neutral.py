@@ -21,11 +21,11 @@ import jsonschema
 import numpy as np
 import yaml
 
-from ..exceptions import CadImportError
-from ..jsonfile import write_json
-from ..paths import package_path
-from ..rotations import rpy_to_matrix
-from .model import Assembly, Component, Mate, MateEntity, Primitive, mate_problem, pose_parts, quat_to_matrix, unit
+from ...exceptions import CadImportError
+from ...jsonfile import write_json
+from ...paths import package_path
+from ...rotations import rpy_to_matrix
+from ..model.assembly import Assembly, Component, Mate, MateEntity, Primitive, mate_problem, pose_parts, quat_to_matrix, unit
 
 __all__ = ["SCHEMA_PATH", "load_schema", "load_neutral", "assembly_to_dict", "save_neutral", "FORMAT_NAME"]
 

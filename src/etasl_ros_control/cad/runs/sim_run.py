@@ -16,13 +16,13 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import CadImportError
-from ..kr6 import KR6_JOINTS, KR6_LIMITS_FILE, KR6_URDF_FILE
-from ..limits import JointLimitsArrays, load_joint_limits
-from ..sequence.cell_sim import CellRunConfig, CellSim
-from ..solver import SolverConfig, TaskSolver
-from ..task import TaskContext
-from ..taskfile import load_task_file
+from ...exceptions import CadImportError
+from ...kr6 import KR6_JOINTS, KR6_LIMITS_FILE, KR6_URDF_FILE
+from ...limits import JointLimitsArrays, load_joint_limits
+from ...sequence.cell_sim import CellRunConfig, CellSim
+from ...solver import SolverConfig, TaskSolver
+from ...task import TaskContext
+from ...taskfile import load_task_file
 from .sequence import frame_from_flat
 
 __all__ = ["CadSimConfig", "run_cad_task_offline"]
@@ -131,15 +131,15 @@ def run_free_assembly(im, task_path: str, seed: int = 2, step_timeout: float = 2
     """Run a planned assembly's generated task free-floating (no robot) on the real solver: every part from a
     start pose 0.2 m back along its removal direction (plus up to 30 mm seeded offset), in the plan's order.
 
-    ``im``: a :class:`~.pipeline.Imported`. Returns completed, makespan [s, task time], the failed step, the
-    per-mate error at the end ({mate: (m, rad)}, judged by :func:`.geometry.check_assembly` on the parts'
+    ``im``: a :class:`~..analysis.pipeline.Imported`. Returns completed, makespan [s, task time], the failed step, the
+    per-mate error at the end ({mate: (m, rad)}, judged by :func:`..model.geometry.check_assembly` on the parts'
     output poses) and the final poses in the base frame.
     """
     import runpy
 
-    from .geometry import check_assembly
+    from ..model.geometry import check_assembly
     from .sequence import run_offline
-    from .task_generation import generate_task, write_task
+    from ..generation.task_generation import generate_task, write_task
     asm = im.asm
     write_task(task_path, generate_task(asm, im.directions, im.report, asm.assumptions, goals=im.goals))
     ctx = TaskContext([])

@@ -23,12 +23,12 @@ import dataclasses
 import casadi as ca
 import numpy as np
 
-from ..exceptions import CadImportError
-from ..expressions import vector
-from ..task.context import TaskContext
-from .analysis import _displaced, _pose_expr, apply_mate_call, mate_call, rows_latched_at_zero
-from .geometry import mate_error, resolve_mate
-from .model import Assembly, Mate
+from ...exceptions import CadImportError
+from ...expressions import vector
+from ...task.context import TaskContext
+from .dof_analysis import _displaced, _pose_expr, apply_mate_call, mate_call, rows_latched_at_zero
+from ..model.geometry import mate_error, resolve_mate
+from ..model.assembly import Assembly, Mate
 
 __all__ = ["Goal", "solve_goals", "MAX_CONFLICT_M", "MAX_CONFLICT_RAD", "format_goals"]
 

@@ -29,9 +29,9 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from ..rotations import matrix_to_quat
-from .geometry import check_assembly
-from .model import Assembly
+from ...rotations import matrix_to_quat
+from ..model.geometry import check_assembly
+from ..model.assembly import Assembly
 
 __all__ = ["RobotScene", "reachable_yaw"]
 
@@ -145,7 +145,7 @@ class _ToolFk:
         self.data = self.model.createData()
         self.fid = self.model.getFrameId(tool_link)
         if self.fid >= len(self.model.frames):
-            from ..exceptions import FrameNotFound
+            from ...exceptions import FrameNotFound
             raise FrameNotFound(tool_link, [f.name for f in self.model.frames])
         self.base = self.model.getFrameId(base_link) if base_link else None
         self.q = pin.neutral(self.model)

@@ -59,7 +59,7 @@ SUPPORTED = {
 }
 
 
-from ..rotations import homogeneous, matrix_to_quat as _matrix_to_quat, quat_to_matrix  # noqa: E402
+from ...rotations import homogeneous, matrix_to_quat as _matrix_to_quat, quat_to_matrix  # noqa: E402
 
 
 def unit(v: Sequence[float]) -> np.ndarray:
@@ -177,7 +177,7 @@ class Component:
             part moves when it is inserted (None: derive it).
         geometry: primitives for drawing and path checks (may be empty).
         brep: the component's B-rep when read from a STEP file (a
-            :class:`~.step_reader.StepComponent`: OCC shape in the part frame, colour);
+            :class:`~..readers.step_reader.StepComponent`: OCC shape in the part frame, colour);
             used for the sweep directions and the meshes. None otherwise.
     """
 

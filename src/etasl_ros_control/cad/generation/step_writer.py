@@ -16,7 +16,9 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-__all__ = ["PartSpec", "InstanceSpec", "write_step", "quiet_occ"]
+from ..model.occ_shapes import quiet_occ, trsf
+
+__all__ = ["PartSpec", "InstanceSpec", "write_step"]
 
 
 @dataclasses.dataclass
@@ -40,23 +42,6 @@ class InstanceSpec:
     name: str
     part: str
     T_asm_part: np.ndarray
-
-
-def quiet_occ() -> None:
-    """Silence Open CASCADE's console messages (the transfer statistics it prints to stdout)."""
-    from OCP.Message import Message
-    msgr = Message.DefaultMessenger_s()
-    printers = msgr.Printers()
-    for i in range(printers.Length(), 0, -1):
-        msgr.RemovePrinter(printers.Value(i))
-
-
-def _trsf(T: np.ndarray):
-    from OCP.gp import gp_Trsf
-    t = gp_Trsf()
-    R, p = np.asarray(T, float)[:3, :3], np.asarray(T, float)[:3, 3]
-    t.SetValues(*R[0], p[0], *R[1], p[1], *R[2], p[2])
-    return t
 
 
 def _faces(shape) -> list:
@@ -121,7 +106,7 @@ def write_step(path: str | Path, assembly: str, parts: Sequence[PartSpec], insta
     for inst in instances:
         if inst.part not in labels:
             raise ValueError(f"instance '{inst.name}': unknown part '{inst.part}'")
-        c = st.AddComponent(asm, labels[inst.part], TopLoc_Location(_trsf(inst.T_asm_part)))
+        c = st.AddComponent(asm, labels[inst.part], TopLoc_Location(trsf(inst.T_asm_part)))
         TDataStd_Name.Set_s(c, TCollection_ExtendedString(inst.name))
     st.UpdateAssemblies()
     w = STEPCAFControl_Writer()
