@@ -10,7 +10,8 @@ computes the contact wrench for the NetF/T simulator.
 Robot state comes in as poses of the robot's ``peg_tip`` frame (where a
 nominally grasped peg's tip is) and ``ft_frame`` (the F/T wrench frame), both
 in the base frame; :class:`ToolKinematics` computes them from joint positions
-with pinocchio and the package URDF, and does the reachability (IK) check.
+with pinocchio (:class:`~etasl_ros_control.kinematics.pinocchio_fk.PinocchioFk`) and the package URDF, and
+does the reachability (IK) check.
 
 Units: m, rad, N, N*m; frames as in :mod:`peg_geometry`.
 """
@@ -23,7 +24,8 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from ..exceptions import FrameNotFound, InputError
+from ..exceptions import InputError
+from ..kinematics.pinocchio_fk import PinocchioFk
 from ..kr6 import KR6_JOINTS, KR6_URDF_FILE
 from .peg_geometry import (ContactState, PegLayout, contact_rule, depth_error, insertion_depth,
                            insertion_passed, invert_transform, lateral_error, radial_clearance,
@@ -58,28 +60,15 @@ class ToolKinematics:
     """
 
     def __init__(self, urdf_path: str | Path | None = None):
-        import pinocchio as pin
-
-        self._pin = pin
-        text = Path(urdf_path or DEFAULT_ROBOT_URDF).read_text()
-        self.model = pin.buildModelFromXML(text)
-        self.data = self.model.createData()
-        self.q = pin.neutral(self.model)
-        self._idx = {}
-        for name in ARM_JOINTS:
-            jid = self.model.getJointId(name)
-            if jid >= self.model.njoints:
-                raise FrameNotFound(name, list(self.model.names))
-            self._idx[name] = self.model.joints[jid].idx_q
+        self._fk = PinocchioFk(Path(urdf_path or DEFAULT_ROBOT_URDF).read_text())
+        self._pin, self.model, self.data, self.q = self._fk.pin, self._fk.model, self._fk.data, self._fk.q
+        self._idx = {name: self._fk.joint_index(name) for name in ARM_JOINTS}
         self.lower = np.array([self.model.lowerPositionLimit[self._idx[n]] for n in ARM_JOINTS])
         self.upper = np.array([self.model.upperPositionLimit[self._idx[n]] for n in ARM_JOINTS])
 
     def frame_id(self, frame: str) -> int:
         """Pinocchio id of a URDF link/frame; raises FrameNotFound."""
-        fid = self.model.getFrameId(frame)
-        if fid >= len(self.model.frames):
-            raise FrameNotFound(frame, [f.name for f in self.model.frames])
-        return fid
+        return self._fk.frame_id(frame)
 
     def _set(self, q_arm: Sequence[float]) -> None:
         for name, v in zip(ARM_JOINTS, q_arm):
@@ -87,14 +76,9 @@ class ToolKinematics:
 
     def fk(self, q_arm: Sequence[float], frames: Sequence[str] = ("peg_tip",)) -> list[np.ndarray]:
         """Poses T_base_frame (4x4) of ``frames`` for arm joints ``q_arm`` [rad]."""
-        pin = self._pin
         self._set(q_arm)
-        pin.forwardKinematics(self.model, self.data, self.q)
-        out = []
-        for f in frames:
-            fid = self.frame_id(f)
-            out.append(pin.updateFramePlacement(self.model, self.data, fid).homogeneous.copy())
-        return out
+        self._fk.forward()
+        return [self._fk.frame_pose(self.frame_id(f)) for f in frames]
 
     def ik(self, T_base_target: np.ndarray, frame: str = "peg_tip",
            q0: Sequence[float] = (0.0, -math.pi / 2, math.pi / 2, 0.0, math.pi / 2, 0.0),

@@ -1,3 +1,4 @@
-"""Kinematics of URDF robots as expressions: forward kinematics (``urdf``) and the serial chain
-to a tool link (``chain``). May import exceptions, rotations and expressions.
+"""Kinematics of URDF robots: forward kinematics as expressions (``urdf``), the serial chain to a tool
+link (``chain``) and numeric forward kinematics with pinocchio (``pinocchio_fk``, the one pinocchio
+wrapper). May import exceptions, rotations and expressions.
 """

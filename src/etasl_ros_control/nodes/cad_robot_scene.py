@@ -134,7 +134,7 @@ def main() -> None:
 
     from ..cad.analysis.pipeline import import_assembly
     from ..cad.runs.preview import start_poses
-    from ..cad.runs.robot_scene import RobotScene, _ToolFk
+    from ..cad.runs.robot_scene import RobotScene, ToolFk
     from ..kinematics.chain import tool_link_of
     rospy.init_node("cad_robot_scene")
     im = import_assembly(rospy.get_param("~mates"))       # the planned order, base and directions
@@ -150,7 +150,7 @@ def main() -> None:
     scene = RobotScene(asm, poses)
     urdf = rospy.get_param("/robot_description")
     tool = rospy.get_param("~tool_link", "") or tool_link_of(urdf)
-    fk = _ToolFk(urdf, tool, rospy.get_param("~base_link", ""))
+    fk = ToolFk(urdf, tool, rospy.get_param("~base_link", ""))
     lock = threading.Lock()
     st = {"names": None, "q": None, "closed": False}
     pubs = _wire(rospy, asm, scene, fk, lock, st)

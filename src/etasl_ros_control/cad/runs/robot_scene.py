@@ -29,11 +29,12 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from ...kinematics.pinocchio_fk import PinocchioFk
 from ...rotations import matrix_to_quat
 from ..model.geometry import check_assembly
 from ..model.assembly import Assembly
 
-__all__ = ["RobotScene", "reachable_yaw"]
+__all__ = ["RobotScene", "reachable_yaw", "ToolFk"]
 
 #: grasp capture: position [m] and angle [rad] of the tool from the part's grasp frame
 GRASP_TOL = (0.005, 0.1)
@@ -135,30 +136,25 @@ def reachable_yaw(asm: Assembly, insertion: dict[str, np.ndarray], limit: float 
     return 0.0
 
 
-class _ToolFk:
-    """T_base_tool (4x4) of a URDF's ``tool_link`` from named joint positions (pinocchio)."""
+class ToolFk:
+    """T_base_tool (4x4) of a URDF's ``tool_link`` from named joint positions (:class:`PinocchioFk`).
+
+    Args:
+        urdf_xml: the robot's URDF text.
+        tool_link: the tool frame; raises FrameNotFound when the URDF has none of that name.
+        base_link: the frame the pose is given in (default: the URDF's root).
+    """
 
     def __init__(self, urdf_xml: str, tool_link: str, base_link: str = ""):
-        import pinocchio as pin
-        self._pin = pin
-        self.model = pin.buildModelFromXML(urdf_xml)
-        self.data = self.model.createData()
-        self.fid = self.model.getFrameId(tool_link)
-        if self.fid >= len(self.model.frames):
-            from ...exceptions import FrameNotFound
-            raise FrameNotFound(tool_link, [f.name for f in self.model.frames])
-        self.base = self.model.getFrameId(base_link) if base_link else None
-        self.q = pin.neutral(self.model)
-        self.idx = {self.model.names[j]: self.model.joints[j].idx_q for j in range(1, self.model.njoints)}
+        self.fk = PinocchioFk(urdf_xml)
+        self.fid = self.fk.frame_id(tool_link)
+        self.base = self.fk.model.getFrameId(base_link) if base_link else None
 
     def __call__(self, names: Sequence[str], positions: Sequence[float]) -> np.ndarray:
-        pin = self._pin
-        for n, v in zip(names, positions):
-            i = self.idx.get(n)
-            if i is not None:
-                self.q[i] = v
-        pin.forwardKinematics(self.model, self.data, self.q)
-        T = pin.updateFramePlacement(self.model, self.data, self.fid).homogeneous.copy()
+        """T_base_tool for joint ``names`` at ``positions`` [rad, m]; joints the URDF lacks are skipped."""
+        self.fk.set_positions(names, positions)
+        self.fk.forward()
+        T = self.fk.frame_pose(self.fid)
         if self.base is not None:
-            T = np.linalg.inv(pin.updateFramePlacement(self.model, self.data, self.base).homogeneous) @ T
+            T = np.linalg.inv(self.fk.frame_pose(self.base)) @ T
         return T
