@@ -138,20 +138,7 @@ class EtaslController(ControllerBase):
         task = params.get("task_specification")
         if not isinstance(task, str) or not task:
             raise EtaslError(f"{name}/task_specification must be a task file path, got {task!r}")
-        iface_name = params.get("command_interface", "velocity")
-        if iface_name not in ("velocity", "position"):
-            raise EtaslError(f"{name}/command_interface must be 'velocity' or 'position', got {iface_name!r}")
-        self.iface = VELOCITY_JOINT_INTERFACE if iface_name == "velocity" else POSITION_JOINT_INTERFACE
-        iface = hw.get(self.iface)
-        joints = params.get("joints")
-        if joints is None:
-            joints = list(iface.resources)       # a robot-agnostic config: every joint the hardware has
-        if not isinstance(joints, list) or not joints or not all(isinstance(j, str) for j in joints):
-            raise EtaslError(f"{name}/joints must be a non-empty list of joint names, got {joints!r}")
-        self._idx = iface.indices(joints)
-        self._cmd = iface.command
-        self.claimed = [(self.iface, list(joints))]
-        self.joints = list(joints)
+        joints = self._claim_joints(hw, params)
         self._hw = hw
         self.env = env
         self.fault_cycles = self._int_param(params, "fault_cycles", 25, 1)
@@ -163,21 +150,7 @@ class EtaslController(ControllerBase):
         self._io_all = {k: params.get(k) == "all" for k in ("input", "output")}
         self._in_specs = [] if self._io_all["input"] else self._io_specs(params, "input", INPUT_TYPES)
         self._out_specs = [] if self._io_all["output"] else self._io_specs(params, "output", OUTPUT_TYPES)
-        age = params.get("input_max_age", 0.0)
-        try:
-            self.input_future_tolerance = future_tolerance(params.get("input_future_tolerance"), name)
-        except InputError as e:
-            raise EtaslError(str(e)) from None
-        self._input_ranges = params.get("input_ranges", {}) or {}
-        if not isinstance(self._input_ranges, Mapping):
-            raise EtaslError(f"{name}/input_ranges must map input names to a number or [linear, angular], "
-                             f"got {self._input_ranges!r}")
-        frames = params.get("input_frames", {}) or {}
-        if not isinstance(frames, Mapping) or not all(isinstance(v, str) for v in frames.values()):
-            raise EtaslError(f"{name}/input_frames must map input names to frame ids, got {frames!r}")
-        for a in (age.values() if isinstance(age, Mapping) else [age]):
-            if isinstance(a, bool) or not isinstance(a, (int, float)) or a < 0:
-                raise EtaslError(f"{name}/input_max_age must be >= 0 s (number or per-input map), got {a!r}")
+        age, frames = self._input_params(params)
         cfg = self._solver_config(params)
         self._tool_and_task_params(params, env)
         self.lua_unsafe, self.task_load_timeout = self._load_params(params)
@@ -217,6 +190,45 @@ class EtaslController(ControllerBase):
                 rospy.logerr("controller '%s': %s", name, self._fault)   # on rosout, with the file:line
                 self._ros.event("error: " + self._fault)
         return True
+
+    def _claim_joints(self, hw: RobotHW, params: Mapping[str, Any]) -> list[str]:
+        """command_interface and joints (default: every joint of the hardware), checked and claimed."""
+        name = self.name
+        iface_name = params.get("command_interface", "velocity")
+        if iface_name not in ("velocity", "position"):
+            raise EtaslError(f"{name}/command_interface must be 'velocity' or 'position', got {iface_name!r}")
+        self.iface = VELOCITY_JOINT_INTERFACE if iface_name == "velocity" else POSITION_JOINT_INTERFACE
+        iface = hw.get(self.iface)
+        joints = params.get("joints")
+        if joints is None:
+            joints = list(iface.resources)       # a robot-agnostic config: every joint the hardware has
+        if not isinstance(joints, list) or not joints or not all(isinstance(j, str) for j in joints):
+            raise EtaslError(f"{name}/joints must be a non-empty list of joint names, got {joints!r}")
+        self._idx = iface.indices(joints)
+        self._cmd = iface.command
+        self.claimed = [(self.iface, list(joints))]
+        self.joints = list(joints)
+        return joints
+
+    def _input_params(self, params: Mapping[str, Any]) -> tuple[Any, Mapping[str, str]]:
+        """input_future_tolerance and input_ranges (set), input_max_age and input_frames (returned), checked."""
+        name = self.name
+        age = params.get("input_max_age", 0.0)
+        try:
+            self.input_future_tolerance = future_tolerance(params.get("input_future_tolerance"), name)
+        except InputError as e:
+            raise EtaslError(str(e)) from None
+        self._input_ranges = params.get("input_ranges", {}) or {}
+        if not isinstance(self._input_ranges, Mapping):
+            raise EtaslError(f"{name}/input_ranges must map input names to a number or [linear, angular], "
+                             f"got {self._input_ranges!r}")
+        frames = params.get("input_frames", {}) or {}
+        if not isinstance(frames, Mapping) or not all(isinstance(v, str) for v in frames.values()):
+            raise EtaslError(f"{name}/input_frames must map input names to frame ids, got {frames!r}")
+        for a in (age.values() if isinstance(age, Mapping) else [age]):
+            if isinstance(a, bool) or not isinstance(a, (int, float)) or a < 0:
+                raise EtaslError(f"{name}/input_max_age must be >= 0 s (number or per-input map), got {a!r}")
+        return age, frames
 
     def _tool_and_task_params(self, params: Mapping[str, Any], env: ControllerEnv) -> None:
         """tool_speed_limit, tool_link, base_link and the task file's globals (task_parameters), checked."""

@@ -155,27 +155,24 @@ def _run(cfg: dict, control=None, duration: float | None = None) -> dict:
         sim.close()
 
 
-def main(argv: Sequence[str] | None = None) -> None:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    if "--no-ros" in argv:
-        a = _parser().parse_args(argv)
-        cfg = {k: getattr(a, k) for k in ("host", "port", "bind_host", "bind_port", "mode", "ipoc_step",
-                                           "start_deg", "servo_tau", "max_late", "trace", "shared_cpu", "realtime",
-                                           "joint_limits_file", *_FAULTS)}
-        _realtime(a.realtime, a.cpu)
-        if a.control_stdio:
-            import signal
-            # Ctrl-C reaches the whole process group: the parent ends us ("stop" or EOF)
-            signal.signal(signal.SIGINT, signal.SIG_IGN)
-            _run(cfg, StdioControl(), a.duration)
-        else:
-            print(json.dumps(_run(cfg, None, a.duration)), flush=True)
-        return
-    import threading
+def _main_no_ros(argv: Sequence[str]) -> None:
+    """The plain process: options from ``argv``; stats on stdout at the end, or served on stdin/stdout."""
+    a = _parser().parse_args(argv)
+    cfg = {k: getattr(a, k) for k in ("host", "port", "bind_host", "bind_port", "mode", "ipoc_step",
+                                       "start_deg", "servo_tau", "max_late", "trace", "shared_cpu", "realtime",
+                                       "joint_limits_file", *_FAULTS)}
+    _realtime(a.realtime, a.cpu)
+    if a.control_stdio:
+        import signal
+        # Ctrl-C reaches the whole process group: the parent ends us ("stop" or EOF)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        _run(cfg, StdioControl(), a.duration)
+    else:
+        print(json.dumps(_run(cfg, None, a.duration)), flush=True)
 
-    import rospy
-    from std_srvs.srv import Trigger, TriggerResponse
-    rospy.init_node("kuka_rsi_simulator")
+
+def _start_child(rospy) -> tuple[SimulatorProcess, dict]:
+    """The simulated robot as a child process (``--no-ros --control-stdio``) from the private parameters."""
     d = _parser().parse_args([])
     cfg = {k: rospy.get_param("~" + k, getattr(d, k)) for k in
            ("host", "port", "bind_host", "bind_port", "mode", "ipoc_step", "start_deg", "servo_tau", "max_late",
@@ -192,7 +189,12 @@ def main(argv: Sequence[str] | None = None) -> None:
                            bind_port=int(cfg["bind_port"]), servo_tau=float(cfg["servo_tau"]),
                            max_late=int(cfg["max_late"]), realtime=bool(rospy.get_param("~realtime", True)),
                            extra_args=extra)
-    lock = threading.Lock()
+    return sim, cfg
+
+
+def _advertise_services(rospy, sim: SimulatorProcess, lock) -> None:
+    """``~stats``, ``~pause``, ``~restart`` on the child, under ``lock``."""
+    from std_srvs.srv import Trigger, TriggerResponse
     sessions: list[dict] = []          # counters of the sessions before a ~restart
 
     def counters(_req) -> TriggerResponse:
@@ -225,6 +227,37 @@ def main(argv: Sequence[str] | None = None) -> None:
     rospy.Service("~stats", Trigger, counters)
     rospy.Service("~pause", Trigger, pause)
     rospy.Service("~restart", Trigger, restart)
+
+
+def _audit_loop(rospy, sim: SimulatorProcess, lock, stop, audit_period_s: float) -> None:
+    """Re-read the real-time policies every ``audit_period_s`` (at least 0.5 s) until ``stop``; log changes."""
+    last = None
+    while not stop.is_set():
+        try:
+            with lock:
+                a = sim.audit_freeze_credit()
+            if a["reason"] != last:
+                (rospy.loginfo if a["ok"] else rospy.logwarn)(
+                    "kuka_rsi_simulator: freeze credit %s: %s", "on" if a["ok"] else "off", a["reason"])
+                last = a["reason"]
+        except (EtaslError, OSError, ValueError) as e:
+            rospy.logwarn_throttle(30, f"kuka_rsi_simulator: priority audit failed: {e}")
+        if stop.wait(max(audit_period_s, 0.5)):
+            return
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if "--no-ros" in argv:
+        _main_no_ros(argv)
+        return
+    import threading
+
+    import rospy
+    rospy.init_node("kuka_rsi_simulator")
+    sim, cfg = _start_child(rospy)
+    lock = threading.Lock()
+    _advertise_services(rospy, sim, lock)
     rate = float(rospy.get_param("~joint_states_rate", 0.0))
     if rate > 0:
         threading.Thread(target=_publish_joint_states, daemon=True,
@@ -233,22 +266,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     rospy.loginfo("kuka_rsi_simulator: %s mode, sending to %s:%s", cfg["mode"], cfg["host"], cfg["port"])
     audit_period = float(rospy.get_param("~audit_period", 5.0))
     stop = threading.Event()
-
-    def audit_loop() -> None:
-        last = None
-        while not stop.is_set():
-            try:
-                with lock:
-                    a = sim.audit_freeze_credit()
-                if a["reason"] != last:
-                    (rospy.loginfo if a["ok"] else rospy.logwarn)(
-                        "kuka_rsi_simulator: freeze credit %s: %s", "on" if a["ok"] else "off", a["reason"])
-                    last = a["reason"]
-            except (EtaslError, OSError, ValueError) as e:
-                rospy.logwarn_throttle(30, f"kuka_rsi_simulator: priority audit failed: {e}")
-            if stop.wait(max(audit_period, 0.5)):
-                return
-    threading.Thread(target=audit_loop, daemon=True).start()
+    threading.Thread(target=_audit_loop, args=(rospy, sim, lock, stop, audit_period), daemon=True).start()
     rospy.spin()
     stop.set()
     with lock:
