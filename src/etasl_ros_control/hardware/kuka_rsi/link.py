@@ -37,6 +37,12 @@ Plausibility of a datagram of the running session:
   IPOC interval plus ``position_jump_tol``; a jump is counted
   (``position_jumps``), not taken, and answered like a malformed datagram.
 
+The link is made of parts, one job each: this module's receive path (wait, parse, take a datagram
+or answer a bad one), :mod:`.session` (``RsiSession``: latch, fault, silence watchdog, restart),
+:mod:`.ipoc_clock` (``IpocClock``: IPOC and position plausibility, cycles, lost replies) and
+:mod:`.reply` (``RsiReplier``: the command limited, integrated, encoded and sent); the socket is
+:mod:`.udp`, the counters are ``COUNTER_NAMES`` in ``counters``.
+
 Units: rad, rad/s inside; degrees only on the wire; time in s (monotonic).
 """
 from __future__ import annotations
@@ -48,24 +54,19 @@ import time
 
 import numpy as np
 
-from ...limits import JointLimitsArrays, VelocityJointSaturation, braking_step
+from ...limits import JointLimitsArrays, VelocityJointSaturation
 from ...exceptions import HardwareInterfaceError, RsiProtocolError
 from .guard import PositionGuard
-from .rsi_xml import N_AXES, RAD2DEG, REPLY_DECIMALS, RsiState, check_mode, format_reply, parse_ipoc
+from .ipoc_clock import IpocClock
+from .reply import RsiReplier
+from .rsi_xml import N_AXES, RsiState, check_mode, parse_ipoc
+from .session import CLOSED, CONNECTING, ERROR, RUNNING, RsiSession
 from .udp import RsiUdpSocket
 
 #: late/missed replies kept with their wall time in ``RsiLink.late_log``
 LATE_LOG_LEN = 32
 #: session events kept in ``RsiLink.events``
 EVENT_LOG_LEN = 64
-
-#: largest IPOC advance per cycle seen in the wild (KR C4 IPO mode 4, kuka_experimental's simulator 1,
-#: other controllers 12): bounds the lead before a session's step is learned [ticks per cycle]
-MAX_IPOC_STEP = 12
-#: off-grid IPOC steps consistent with a finer grid that re-learn the robot's step
-IPOC_RELEARN = 3
-
-CONNECTING, RUNNING, ERROR, CLOSED = "connecting", "running", "error", "closed"
 
 COUNTER_NAMES = (
     "received", "foreign_datagrams", "truncated", "sent", "send_errors",
@@ -78,8 +79,11 @@ COUNTER_NAMES = (
 )
 
 
-class RsiLink:
-    """Host side of one RSI connection.
+class RsiLink(RsiSession, IpocClock, RsiReplier):
+    """Host side of one RSI connection: the receive path (wait, parse, take or answer bad datagrams).
+
+    Its parts: :class:`~.session.RsiSession` (latch, fault, silence, restart), :class:`~.ipoc_clock.IpocClock`
+    (IPOC and position plausibility, cycles, lost replies), :class:`~.reply.RsiReplier` (the reply path).
 
     Args:
         mode: ``"velocity"`` (VelCmd increments, RSI_ON #RELATIVE) or
@@ -221,40 +225,6 @@ class RsiLink:
         """``connecting``, ``running``, ``closed`` or ``error: <reason>``."""
         return f"error: {self.fault}" if self.state == ERROR else self.state
 
-    def restart(self) -> None:
-        """Leave the error state: the next valid datagram (configured filter) latches a new session."""
-        if self.state == CLOSED:
-            raise HardwareInterfaceError("RSI link is closed")
-        self.state = CONNECTING
-        self.fault = ""
-        self._first = True
-        self._consecutive_bad = 0
-        self._answer_in_error = False
-        self.pending_ipoc = None
-        self.udp.unlatch()
-
-    def _event(self, level: str, text: str) -> None:
-        self.events.append((time.time(), level, text))
-
-    def _set_fault(self, reason: str, answer: bool = False) -> None:
-        """Error state; ``answer``: keep braking the robot to stand-still (same session)."""
-        self._answer_in_error = answer
-        self.state = ERROR
-        self.fault = reason
-        self.pending_ipoc = None
-        self._event("error", reason)
-
-    def _end_session(self, now: float) -> None:
-        """No valid datagram for ``timeout``: the session is over (port latch released)."""
-        silence = now - self._last_valid
-        self.udp.unlatch_port()
-        self._answer_in_error = False
-        self.pending_ipoc = None
-        if self.state == RUNNING:
-            self.counters["timeouts"] += 1
-            why = f": {self._rejected_ipoc} datagrams rejected: implausible IPOC" if self._rejected_ipoc else ""
-            self._set_fault(f"no RSI datagram for {silence:.2f} s (limit {self.timeout:.2f} s){why}")
-
     def _swap(self) -> None:
         """Take the datagram parsed into the scratch state."""
         self.rx, self._scratch = self._scratch, self.rx
@@ -264,44 +234,6 @@ class RsiLink:
         sc, rx = self._scratch, self.rx
         sc.delay = rx.delay
         sc.effort[:] = rx.effort
-
-    def _latch(self, now: float) -> None:
-        """Start pose, integrator, saturation memory, robot address: a new connection."""
-        rx = self.rx
-        self.start_position[:] = rx.setpoint
-        # the integrator starts at the measured position: no jump whether this is a
-        # fresh RSI session (AIPos == ASPos) or a restart inside a running one
-        self.command_position[:] = rx.position
-        self._prev_cmd[:] = rx.position
-        self._base_ipoc = rx.ipoc
-        self._base_delay = rx.delay
-        self._answered_since_base = 0
-        self._assumed_lost = 0
-        self._last_send_time = 0.0
-        self.command_velocity[:] = 0.0
-        self.saturation.reset()
-        self.guard.set_window(self.start_position, self.correction_limit)
-        np.multiply(self.start_position, RAD2DEG, out=self._start_deg)
-        np.multiply(self.command_position, RAD2DEG, out=self._sent_deg)
-        self.state = RUNNING
-        self.fault = ""
-        self.connection_id += 1
-        self.counters["connects"] += 1
-        self.last_ipoc = rx.ipoc
-        self.ipoc_step = 0                  # learned again from this session's second datagram
-        self._off_grid = 0
-        self._rejected_ipoc = 0
-        self._meas_ipoc = rx.ipoc
-        self.pending_ipoc = rx.ipoc
-        self.rx_time = self.udp.rx_time
-        self._last_rx = self.udp.rx_time
-        self._last_valid = self.udp.rx_time
-        self._reply_to = self.udp.src
-        self.udp.latch(self.udp.src)
-        self.cycles_since_last = 1
-        self._consecutive_bad = 0
-        self._answer_in_error = False
-        self._first = False
 
     # receive ------------------------------------------------------------
     def wait(self, timeout: float) -> bool:
@@ -396,19 +328,6 @@ class RsiLink:
         if self._other_mode_tag.search(data) is not None and self._own_mode_tag.search(data) is None:
             self.counters["wrong_mode_datagrams"] += 1
 
-    def _session_changed(self, now: float) -> bool:
-        # ASPos (the KRL setpoint) is constant within one RSI session: the robot
-        # restarted RSI elsewhere (at the same pose AK would mean the same: harmless)
-        self.counters["session_changes"] += 1
-        self.pending_ipoc = None
-        if self.auto_reconnect:
-            self._swap()
-            self._latch(now)
-            self._event("warn", "RSI session changed (ASPos moved): start pose latched again")
-            return True
-        self._set_fault("RSI session changed (ASPos moved); restart needed")
-        return False
-
     def _answer_bad(self, ipoc: int) -> None:
         """A malformed (or implausible position) datagram with a readable IPOC: answer a braking step."""
         c = self.counters
@@ -456,199 +375,7 @@ class RsiLink:
         self.rx_time = self.udp.rx_time
         return True
 
-    def _connect(self, data, now: float, new_session: bool) -> bool:
-        """First valid datagram of a session: latch start pose and the sender's address."""
-        c = self.counters
-        if self._first and len(data) < self.min_first_datagram:
-            c["short_first_datagrams"] += 1
-            self._first = False
-            return False
-        self._first = False
-        self._prepare_scratch()
-        try:
-            self._scratch.parse(data)
-        except RsiProtocolError:
-            c["bad_datagrams"] += 1
-            self._count_wrong_mode(data)
-            return False
-        silence = self.udp.rx_time - self._last_valid
-        old = self._reply_to
-        self._swap()
-        self._latch(now)
-        src = self.udp.src
-        if new_session:
-            c["new_sessions"] += 1
-            moved = f" (port {old[1]} before)" if old is not None and old[1] != src[1] else ""
-            self._event("warn", f"new RSI session from {src[0]}:{src[1]}{moved} after {silence:.1f} s "
-                                f"without a valid datagram: re-latched (IPOC {self.rx.ipoc})")
-        else:
-            self._event("info", f"RSI session from {src[0]}:{src[1]} latched (IPOC {self.rx.ipoc})")
-        return True
-
-    def _count_bad(self) -> None:
-        if self.state == RUNNING:
-            self._consecutive_bad += 1
-            if self._consecutive_bad >= self.max_consecutive_faults:
-                self.counters["persistent_faults"] += 1
-                self._set_fault(f"{self._consecutive_bad} consecutive malformed RSI datagrams", answer=True)
-
-    def _ipoc_plausible(self, ipoc: int, ok: bool) -> bool:
-        """``ipoc`` (> last) steps by whole cycles of the robot's IPOC step and leads the kernel
-        arrival interval by at most ``max_ipoc_lead_cycles`` cycles.
-
-        Before the step is known (the session's second valid datagram teaches it) the
-        largest step seen in the wild (``MAX_IPOC_STEP`` per cycle) bounds the lead. A
-        step off the learned grid is implausible, but ``IPOC_RELEARN`` off-grid steps whose
-        timing fits a finer grid (the first pair of the session lost a datagram) re-learn it.
-        """
-        step = ipoc - self.last_ipoc
-        cycles = (self.udp.rx_time - self._last_rx) / self.period + self.max_ipoc_lead_cycles
-        s = self.ipoc_step
-        if not s:
-            return step <= MAX_IPOC_STEP * cycles
-        if step % s == 0:
-            return step <= s * cycles
-        fine = math.gcd(s, step)
-        if ok and step <= fine * cycles:
-            self._off_grid += 1
-            if self._off_grid >= IPOC_RELEARN:
-                self._event("warn", f"the robot's IPOC advances by {fine} per cycle, not {s}: re-learned")
-                self.ipoc_step = fine
-                self.counters["ipoc_step"] = fine
-                self._off_grid = 0
-                return True
-        return False
-
-    def _learn_step(self, ipoc: int) -> None:
-        """The first IPOC step of a session (two valid datagrams in a row) is the robot's step per cycle."""
-        if not self.ipoc_step and self.last_ipoc >= 0 and ipoc > self.last_ipoc:
-            self.ipoc_step = ipoc - self.last_ipoc
-            self.counters["ipoc_step"] = self.ipoc_step
-            if self.ipoc_step != self._period_ticks:
-                self._event("info", f"the robot's IPOC advances by {self.ipoc_step} per cycle")
-
-    def _cycles(self, ipoc_delta: int) -> int:
-        """Robot cycles in an IPOC interval (1 while the step is not known yet)."""
-        s = self.ipoc_step
-        return max(1, int(round(ipoc_delta / s))) if s else 1
-
-    def _position_plausible(self, ipoc: int) -> bool:
-        """The scratch state's positions are reachable from the last taken ones within the IPOC interval."""
-        k = self._cycles(ipoc - self._meas_ipoc)
-        d, b = self._d, self._b
-        np.subtract(self._scratch.position, self.rx.position, out=d)
-        np.abs(d, out=d)
-        np.multiply(self._jump_per_cycle, k, out=b)
-        b += self.position_jump_tol
-        return not bool(np.any(d > b))
-
-    def _check_lost_reply(self, ipoc: int) -> None:
-        """Position mode: step the integrator back when the robot did not apply our last reply.
-
-        Delay D counts the robot's late/missing replies up to the previous cycle.
-        Over the ``n`` cycles since the last valid datagram we answered ``a``;
-        if D grew by more than the ``n - a`` we left unanswered, a reply of ours
-        was late or lost. The robot then holds the AK before it (HOLDON=1); we
-        assume the lost one is the last (a late host) and step back to it.
-        """
-        rx = self.rx
-        n = self._cycles(ipoc - self._base_ipoc) if ipoc > self._base_ipoc else 0
-        lost = rx.delay - self._base_delay - (n - self._answered_since_base) - self._assumed_lost
-        if lost > 0 and self._answered_since_base:
-            self.counters["lost_replies"] += 1
-            self.command_position[:] = self._prev_cmd
-        self._assumed_lost = 0
-        self._base_ipoc = ipoc
-        self._base_delay = rx.delay
-        self._answered_since_base = 0
-
-    def _step_cycles(self, ipoc: int) -> None:
-        k = self._cycles(ipoc - self.last_ipoc) if self.last_ipoc >= 0 else 1
-        if k > 1:
-            self.counters["missed_cycles"] += k - 1
-        self.cycles_since_last = max(k, 1)
-        self.last_ipoc = ipoc
-        self._last_rx = self.udp.rx_time
-
     # reply --------------------------------------------------------------
-    def reply(self, velocity_command: np.ndarray) -> bool:
-        """Limit ``velocity_command`` [rad/s], integrate it and answer the pending datagram.
-
-        A non-finite command is a bad input: the last limited command is kept.
-        Returns False when there is nothing to answer.
-        """
-        ipoc = self.pending_ipoc
-        if ipoc is None:
-            return False
-        v = self._v
-        v[:] = velocity_command
-        if not np.all(np.isfinite(v)):
-            self.counters["bad_commands"] += 1
-            v[:] = self.command_velocity
-        self._send(v, ipoc)
-        self.pending_ipoc = None
-        return True
-
-    def brake(self) -> bool:
-        """Answer the pending datagram with a braking step (controller too late or absent)."""
-        ipoc = self.pending_ipoc
-        if ipoc is None:
-            return False
-        self._brake_reply(ipoc)
-        self.counters["braking_replies"] += 1
-        self.pending_ipoc = None
-        return True
-
-    def _brake_reply(self, ipoc: int) -> None:
-        # the next step toward 0 within amax, all joints scaled alike: the tool keeps its path
-        sat = self.saturation
-        braking_step(sat.prev, sat.amax, self.period, out=self._v)
-        self._send(self._v, ipoc, braking=True)
-
-    def _send(self, v: np.ndarray, ipoc: int, braking: bool = False) -> None:
-        dt = self.period
-        pos = self.command_position
-        c = self.counters
-        c["position_guard_events"] += self.guard.enforce(v, pos, dt)
-        changed = self.saturation.enforce(v, dt)
-        if braking:
-            # the braking step is made by the saturation on purpose: not a saturated command
-            self.saturation.events -= changed
-        else:
-            c["saturation_events"] += changed
-        n = self.guard.clamp(v, pos, dt)
-        if n:
-            c["position_clamps"] += n
-            self.saturation.prev[:] = v
-        self.command_velocity[:] = v
-        self._prev_cmd[:] = pos
-        v *= dt
-        pos += v
-        cmd_deg = self._cmd_deg
-        np.multiply(pos, RAD2DEG, out=cmd_deg)
-        out = self._out
-        if self.mode == "position":
-            cmd_deg -= self._start_deg        # AK: absolute correction from the start pose
-            for i in range(N_AXES):
-                out[i] = round(cmd_deg[i], REPLY_DECIMALS)
-        else:
-            sent = self._sent_deg              # VelCmd: increment; quantisation error is fed back
-            for i in range(N_AXES):
-                inc = round(cmd_deg[i] - sent[i], REPLY_DECIMALS)
-                out[i] = inc
-                sent[i] += inc
-        self.udp.send(format_reply(self.mode, out, ipoc), self._reply_to)
-        c["replies"] += 1
-        self._answered_since_base += 1
-        lat = time.monotonic() - self.rx_time
-        self.last_latency = lat
-        if lat > self.max_latency:
-            self.max_latency = lat
-        self._last_send_time = self.rx_time + lat
-        if lat > self.late_reply:
-            c["late_replies"] += 1
-            self.late_log.append((time.time(), "late", lat))
-
     def close(self) -> None:
         if self.state != CLOSED:
             self.state = CLOSED
