@@ -52,14 +52,17 @@ The simulator also records what the host commanded, per reply (velocity =
 increment / cycle, acceleration = change of that per reply), and what the
 simulated robot did, so tests can check the limits "as seen by the robot".
 
+The simulator is made of parts, one job each: this module's cycle (clock, reply reception with the
+freeze accounting, the control channel), :mod:`.rsi_sim_sender` (``Faults``, ``StateSender``: state
+datagrams, injected faults, the send queue), :mod:`.rsi_sim_axes` (``AxisCorrection``: a reply applied
+to the axes, RSI's monitors, the motion judged) and :mod:`.rsi_sim_counters` (``RobotCounters``:
+counters and stats).
+
 Units: degrees on the wire and in the ``*_deg`` arguments; stats in SI.
 """
 from __future__ import annotations
 
 import collections
-import dataclasses
-import heapq
-import math
 import random
 import select
 import socket
@@ -72,7 +75,10 @@ import numpy as np
 from ..exceptions import ConfigError, RsiProtocolError
 from ..kr6 import KR6_HOME_DEG
 from ..limits import MotionJudge
-from .kuka_rsi.rsi_xml import DEG2RAD, N_AXES, RAD2DEG, REPLY_DECIMALS, check_mode, format_state, parse_reply
+from .kuka_rsi.rsi_xml import DEG2RAD, N_AXES, RAD2DEG, REPLY_DECIMALS, check_mode, parse_reply
+from .rsi_sim_axes import AxisCorrection
+from .rsi_sim_counters import RTT_BIN_S, RTT_BINS, RobotCounters
+from .rsi_sim_sender import Faults, StateSender
 
 #: KR6 R900 sixx joint limits [deg] (kuka_experimental URDF)
 KR6_MIN_DEG = (-170.0, -190.0, -120.0, -185.0, -120.0, -350.0)
@@ -84,27 +90,14 @@ _ANC_SIZE = socket.CMSG_SPACE(_TIMESPEC.size)
 ROBOT_RT_REQUEST = ("SCHED_FIFO", 60)
 #: stock simulator start pose [deg]: the KR6 home pose
 STOCK_START_DEG = KR6_HOME_DEG
-#: reply round-trip histogram: bin width [s] and bins (up to 20 ms; longer ones in the last bin, their max exact)
-RTT_BIN_S, RTT_BINS = 1e-6, 20_000
 
 
-@dataclasses.dataclass
-class Faults:
-    """Network faults injected on the robot's state datagrams (rates are per datagram)."""
+class RsiSimulator(StateSender, AxisCorrection, RobotCounters):
+    """Simulated KR C4 RSI context (robot side): the cycle clock, the reply's reception, the control channel.
 
-    drop_rate: float = 0.0
-    delay_ms: float = 0.0
-    delay_rate: float = 1.0
-    burst_length: int = 0
-    burst_period: int = 0
-    duplicate_rate: float = 0.0
-    reorder_rate: float = 0.0
-    garbage_rate: float = 0.0
-    seed: int = 0
-
-
-class RsiSimulator:
-    """Simulated KR C4 RSI context (robot side).
+    Its parts: :class:`~.rsi_sim_sender.StateSender` (state datagrams, injected faults),
+    :class:`~.rsi_sim_axes.AxisCorrection` (a reply applied to the axes, judged),
+    :class:`~.rsi_sim_counters.RobotCounters` (counters and stats).
 
     Args:
         host: (address, port) of the host's RSI socket.
@@ -279,153 +272,6 @@ class RsiSimulator:
         """Stop sending (cable pulled / RSI stopped); ``restart`` starts a new session."""
         self.paused = True
 
-    def counters(self) -> dict[str, Any]:
-        """The counters alone (cheap; safe to call from another thread).
-
-        Besides the counters in ``self.c``: ``limit_violations`` (every position, velocity
-        and acceleration limit exceedance of the executed motion, per joint and robot
-        cycle; null without ``limits``), ``limit_violations_by_cause`` (``command``: the
-        host's replies broke it; ``missing_reply``: the robot executed its own rule for a
-        missing or late reply within the cycles the figure spans), ``..._by_joint`` (A1..A6),
-        ``..._by_kind``; ``freeze_credit`` (bool), ``freeze_credit_reason`` and ``rt_policies``; ``ipoc``: the
-        IPOC of the last datagram sent [ms]; ``executed_speed_deg_s``: the largest executed joint speed
-        of the last judged cycle [deg/s] (0 from a new session on; null without ``limits``): the robot's
-        own word that it stands still.
-        """
-        speed = float(np.max(np.abs(self._judge_v))) if self.judge is not None else None
-        return dict(self.c, late_or_missing=self.late_or_missing, stopped=self.stopped, ipoc=self.ipoc,
-                    executed_speed_deg_s=speed,
-                    **self.limit_violation_counts(), freeze_credit=self.freeze_credit,
-                    freeze_credit_reason=self.freeze_credit_reason, rt_policies=self.rt_policies)
-
-    def limit_violation_counts(self) -> dict[str, Any]:
-        """``limit_violations`` (total), ``..._by_cause``, ``..._by_joint``, ``..._by_kind`` (null without limits)."""
-        return self.judge.counts() if self.judge is not None else MotionJudge.none()
-
-    def stats(self) -> dict[str, Any]:
-        """Counters and what the host commanded / the robot did (SI units)."""
-        return dict(
-            self.c, mode=self.mode, ipoc_step=self.ipoc_step, stopped=self.stopped, stop_reason=self.stop_reason,
-            paused=self.paused, late_or_missing=self.late_or_missing, ipoc=self.ipoc,
-            address=list(self.address),
-            start=list(self.start_deg * DEG2RAD), actual=list(self.actual_deg * DEG2RAD),
-            max_cmd_velocity=list(self.max_cmd_velocity),
-            max_cmd_acceleration=list(self.max_cmd_acceleration),
-            max_cmd_acceleration_cycle=self.max_cmd_acceleration_cycle,
-            max_robot_velocity=list(self.max_robot_velocity),
-            min_position=list(self.min_position_deg * DEG2RAD),
-            max_position=list(self.max_position_deg * DEG2RAD),
-            max_correction=list(self.max_correction_deg * DEG2RAD),
-            trace=list(self.trace) if self.trace is not None else [],
-            **self.limit_violation_counts(), freeze_credit=self.freeze_credit,
-            freeze_credit_reason=self.freeze_credit_reason, rt_policies=self.rt_policies,
-            **self._rtt_stats())
-
-    def _rtt_stats(self) -> dict[str, float]:
-        """Round trip state datagram -> matching reply as the robot sees it [ms]."""
-        n = self._n_rtt
-        if not n:
-            return {"rtt_p50_ms": float("nan"), "rtt_p99_ms": float("nan"), "rtt_max_ms": float("nan")}
-        cum = np.cumsum(self._rtt_hist)
-
-        def pct(q: float) -> float:      # the bin's centre (never above the exact max) [ms]
-            i = int(np.searchsorted(cum, q * n))
-            return 1000.0 * min((i + 0.5) * RTT_BIN_S, self._rtt_max)
-        return {"rtt_p50_ms": pct(0.5), "rtt_p99_ms": pct(0.99), "rtt_max_ms": 1000.0 * self._rtt_max}
-
-    # one cycle ----------------------------------------------------------------
-    def _stop(self, reason: str) -> None:
-        if not self.stopped:
-            self.stopped = True
-            self.stop_reason = reason
-
-    def _datagram(self) -> bytes:
-        if self.mode == "position":
-            return format_state("position", self.ipoc, self.actual_deg, self.start_deg,
-                                delay=self.late_or_missing)
-        return format_state("velocity", self.ipoc, self.actual_deg, self.actual_deg, self.velocity_deg_s)
-
-    def _garbage(self, data: bytes) -> bytes:
-        kind = self._rng.randrange(3)
-        if kind == 0:       # a corrupted number, IPOC still readable
-            tag = b"AIPos A1=\"" if self.mode == "position" else b"<Pos A1=\""
-            i = data.index(tag) + len(tag)
-            return data[:i] + b"1.2.3" + data[i:]
-        if kind == 1:       # truncated before the IPOC
-            return data[: len(data) // 2]
-        return bytes(self._rng.randrange(256) for _ in range(self._rng.randrange(1, 200)))
-
-    def _enqueue(self, t: float, data: bytes) -> None:
-        self._qn += 1
-        heapq.heappush(self._queue, (t, self._qn, data))
-
-    def inject(self, kind: str, value: float) -> None:
-        """One-off fault in the next state datagram (from the robot's own socket).
-
-        ``ipoc_jump``: after it, one truncated copy whose IPOC is ``value`` [ms] ahead;
-        ``position_jump``: its A1 reads ``value`` [deg] off the robot's true position
-        (a glitch of the measurement only). Counted in ``injected``.
-        """
-        if kind not in ("ipoc_jump", "position_jump"):
-            raise ConfigError("inject kind", kind, "ipoc_jump or position_jump")
-        self._inject = (kind, float(value))
-
-    def _send_state(self, t0: float) -> None:
-        f, rng = self.faults, self._rng
-        inject, self._inject = getattr(self, "_inject", None), None
-        if inject is not None and inject[0] == "position_jump":
-            true = self.actual_deg.copy()
-            self.actual_deg[0] += inject[1]
-            data = self._datagram()
-            self.actual_deg[:] = true
-        else:
-            data = self._datagram()
-        if inject is not None:
-            self.c["injected"] = self.c.get("injected", 0) + 1
-            if inject[0] == "ipoc_jump":
-                jumped = data.replace(b"<IPOC>%d</IPOC>" % self.ipoc, b"<IPOC>%d</IPOC>" % (self.ipoc + int(inject[1])))
-                self._enqueue(t0 + 0.0001, jumped[:-len(b"</Rob>")])     # truncated, IPOC readable
-        k = self.cycle
-        self._state_intact = False
-        if f.burst_length > 0 and f.burst_period > 0 and (k % f.burst_period) < f.burst_length \
-                and k >= f.burst_period:
-            self.c["dropped"] += 1
-            return
-        if f.drop_rate and rng.random() < f.drop_rate:
-            self.c["dropped"] += 1
-            return
-        intact = True
-        if f.garbage_rate and rng.random() < f.garbage_rate:
-            data = self._garbage(data)
-            self.c["garbage"] += 1
-            intact = False
-        t = t0
-        if f.delay_ms and rng.random() < f.delay_rate:
-            t += f.delay_ms / 1000.0
-            self.c["delayed"] += 1
-            intact = False
-        if f.reorder_rate and rng.random() < f.reorder_rate:
-            t = t0 + self.period + 0.0002     # after the next cycle's datagram
-            self.c["reordered"] += 1
-            intact = False
-        self._state_intact = intact
-        self._enqueue(t, data)
-        if f.duplicate_rate and rng.random() < f.duplicate_rate:
-            self._enqueue(t + 0.0001, data)
-            self.c["duplicated"] += 1
-
-    def _flush(self, now: float) -> None:
-        q = self._queue
-        while q and q[0][0] <= now:
-            _, _, data = heapq.heappop(q)
-            try:
-                self.sock.sendto(data, self.host)
-                self.c["sent"] += 1
-            except OSError:
-                pass
-            if self._sent_at is None:
-                self._sent_at = time.monotonic()
-
     def _recv(self):
         """One queued reply: (data, addr, arrival as time.monotonic()) or None."""
         try:
@@ -523,102 +369,6 @@ class RsiSimulator:
             self._cycle_credit = credit
             self._cycle_wall_late = wall_late
 
-    def _apply(self, reply: tuple[float, ...] | None) -> None:
-        dt = self.period
-        if self.trace is not None:
-            self.trace.append((self.ipoc, None if reply is None else list(reply)))
-        if self._state_intact and self._cycle_wall_late:
-            # late by the wall clock: credited (the simulator was itself frozen in this cycle) or not
-            self.c["late_wall_clock"] += 1
-            if self._cycle_credit > 0.0:
-                self.c["freeze_credited_cycles"] += 1
-            else:
-                self.c["host_late_not_explained_by_freeze"] += 1
-        self._missing_hist = ((self._missing_hist << 1) | (reply is None)) & 0b111
-        if reply is None:
-            self.c["missing_replies"] += 1
-            if self._state_intact:      # not an injected network fault: the host's
-                self.c["host_missed"] += 1
-            self.late_or_missing += 1
-            if self.late_or_missing >= self.max_late:
-                self._stop(f"RSI stopped: {self.late_or_missing} late or missing replies")
-            new_corr = self.correction_deg.copy()          # position: HOLDON=1; velocity: +0
-        else:
-            self.c["replies_ok"] += 1
-            vals = np.array(reply, dtype=float)
-            if self.mode == "position":
-                new_corr = vals
-                step = vals - (self._last_ak if self._last_ak is not None else self.correction_deg)
-                self._last_ak = vals
-            else:
-                new_corr = self.correction_deg + vals
-                step = vals
-            v = step * DEG2RAD / dt
-            np.maximum(self.max_cmd_velocity, np.abs(v), out=self.max_cmd_velocity)
-            # acceleration only between replies of consecutive cycles: across a missed
-            # cycle the robot itself stopped (velocity mode) or held (position mode)
-            if self._last_cmd_v is not None and self._last_reply_cycle == self.c["cycles"] - 1:
-                acc = np.abs(v - self._last_cmd_v) / dt
-                if np.any(acc > self.max_cmd_acceleration):
-                    self.max_cmd_acceleration_cycle = self.c["cycles"]
-                np.maximum(self.max_cmd_acceleration, acc, out=self.max_cmd_acceleration)
-            self._last_reply_cycle = self.c["cycles"]
-            self._last_cmd_v = v
-        lim = self.correction_limit
-        over = np.abs(new_corr) > lim + 1e-9
-        if over.any():
-            i = int(np.argmax(over))
-            self._stop(f"AXISCORRMON: A{i + 1} correction {new_corr[i]:.3f} deg outside +-{lim:g} deg")
-            new_corr = np.clip(new_corr, -lim, lim)        # AXISCORR clamps
-        target = self.start_deg + new_corr
-        bad = (target < self.min_deg) | (target > self.max_deg)
-        if bad.any():
-            i = int(np.argmax(bad))
-            if self.judge is not None and not self.stopped:   # commanded beyond the limits, refused
-                self.judge.position(target, 1 if self._missing_hist & self._window_v else 0)
-            self._stop(f"software limit switch A{i + 1}: {target[i]:.3f} deg outside "
-                       f"[{self.min_deg[i]:g}, {self.max_deg[i]:g}]")
-            return
-        if self.stopped:
-            return
-        self.correction_deg = new_corr
-        self.target_deg = target
-        prev = self.actual_deg.copy()
-        if self.servo_tau > 0:
-            self.actual_deg += (target - self.actual_deg) * (1.0 - math.exp(-dt / self.servo_tau))
-        else:
-            self.actual_deg[:] = target
-        self.velocity_deg_s = (self.actual_deg - prev) / dt
-        np.maximum(self.max_robot_velocity, np.abs(self.velocity_deg_s) * DEG2RAD, out=self.max_robot_velocity)
-        np.minimum(self.min_position_deg, self.actual_deg, out=self.min_position_deg)
-        np.maximum(self.max_position_deg, self.actual_deg, out=self.max_position_deg)
-        np.maximum(self.max_correction_deg, np.abs(self.correction_deg), out=self.max_correction_deg)
-        if self.judge is not None:
-            self._judge()
-
-    @property
-    def _window_v(self) -> int:
-        """Cycles (bit mask, bit 0 = this one) whose replies the executed velocity depends on:
-        velocity mode this reply's increment; position mode this AK and the one before."""
-        return 0b1 if self.mode == "velocity" else 0b11
-
-    def _judge(self) -> None:
-        """Count the limits the motion of this cycle broke (robot side, ``limit_violations*``).
-
-        The executed position, its change per cycle (velocity) and the change of that
-        (acceleration) against the limits, with the wire format's rounding as tolerance
-        (``tolerance_deg``). Cause ``missing_reply`` when a reply the figure depends on
-        was missing or late (the robot then held or added nothing itself), else ``command``.
-        """
-        wv = self._window_v
-        cause_v = 1 if self._missing_hist & wv else 0
-        cause_a = 1 if self._missing_hist & ((wv << 1) | 1) else 0
-        p, v = self.actual_deg, self._judge_v
-        np.subtract(p, self._judge_p, out=v)
-        v /= self.period
-        self.judge.step(p, v, cause_v, cause_a)
-        self._judge_p[:] = p
-
     def run(self, duration: float | None = None, control=None, max_cycles: int | None = None) -> dict[str, Any]:
         """Run cycles for ``duration`` [s] (None: until a ``"stop"`` on ``control``).
 
@@ -652,31 +402,35 @@ class RsiSimulator:
             self.ipoc += self.ipoc_step
             self.cycle += 1
             t += self.period
-            if control is not None and control.poll():
-                msg = control.recv()
-                if msg[0] == "stop":
-                    control.send(self.stats())
-                    break
-                if msg[0] == "counters":       # cheap, unlike the stats' percentiles
-                    control.send(self.counters())
-                elif msg[0] == "freeze_credit":   # the supervisor's audit: [ok, reason, rt_policies]
-                    self.set_freeze_credit(bool(msg[1]), str(msg[2]), msg[3] if len(msg) > 3 else None)
-                    control.send(self.counters())
-                elif msg[0] == "position":     # cheap too: six numbers
-                    control.send({"actual": [float(v) for v in self.actual_deg * DEG2RAD]})
-                else:
-                    if msg[0] == "pause":
-                        self.pause()
-                    elif msg[0] == "inject":
-                        self.inject(msg[1], msg[2])
-                    elif msg[0] == "restart":
-                        self.restart(msg[1] if len(msg) > 1 else None)
-                    control.send(self.stats())
+            if control is not None and control.poll() and self._serve_control(control, control.recv()):
+                break
             now = time.monotonic()
             if now - t > self.overrun_tolerance:   # this process stalled: the robot's time stood still
                 self.c["overruns"] += 1
                 t = now
         return self.stats()
+
+    def _serve_control(self, control, msg: list) -> bool:
+        """Answer one command from the control channel (see :meth:`run`); True on ``"stop"``."""
+        if msg[0] == "stop":
+            control.send(self.stats())
+            return True
+        if msg[0] == "counters":       # cheap, unlike the stats' percentiles
+            control.send(self.counters())
+        elif msg[0] == "freeze_credit":   # the supervisor's audit: [ok, reason, rt_policies]
+            self.set_freeze_credit(bool(msg[1]), str(msg[2]), msg[3] if len(msg) > 3 else None)
+            control.send(self.counters())
+        elif msg[0] == "position":     # cheap too: six numbers
+            control.send({"actual": [float(v) for v in self.actual_deg * DEG2RAD]})
+        else:
+            if msg[0] == "pause":
+                self.pause()
+            elif msg[0] == "inject":
+                self.inject(msg[1], msg[2])
+            elif msg[0] == "restart":
+                self.restart(msg[1] if len(msg) > 1 else None)
+            control.send(self.stats())
+        return False
 
     def close(self) -> None:
         self.sock.close()
