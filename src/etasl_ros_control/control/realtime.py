@@ -86,6 +86,48 @@ def set_thread_fifo(priority: int, tid: int = 0) -> None:
     os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
 
 
+def policy_entry(tid: int, requested: int) -> dict:
+    """Thread ``tid``'s policy as read back (:func:`read_policy`), what was requested (SCHED_FIFO
+    ``requested``; 0: SCHED_OTHER) and ``ok``: whether it holds (always for SCHED_OTHER)."""
+    got = read_policy(tid)
+    ok = (got["policy"] == "SCHED_FIFO" and got["priority"] == requested) if requested > 0 else True
+    return dict(got, requested=f"SCHED_FIFO {requested}" if requested > 0 else "SCHED_OTHER", ok=ok)
+
+
+def fifo_for_process(priority: int, worker_tid: int | None, all_threads: bool = True) -> tuple[dict, list[str]]:
+    """SCHED_FIFO for every thread of this process: the calling thread (a control loop) ``priority`` (> 0),
+    the thread ``worker_tid`` (its outbox worker) ``priority - 5``, every other ``priority - 10`` (at
+    least 1; ``all_threads`` false: only the caller).
+
+    Returns:
+        (policies, refusals): :func:`policy_entry` of ``control_loop``, ``outbox`` (with a worker) and
+        ``ros_threads`` (the others, ``threads``: how many, ``ok`` when all hold); a text per refused thread.
+    """
+    me = threading.get_native_id()
+    others = max(1, priority - 10) if all_threads else 0
+    w_prio = max(1, priority - 5) if all_threads else 0
+    errors = []
+    for name in os.listdir("/proc/self/task"):
+        tid = int(name)
+        want = priority if tid == me else (w_prio if tid == worker_tid else others)
+        if want <= 0:
+            continue
+        try:
+            set_thread_fifo(want, 0 if tid == me else tid)
+        except ProcessLookupError:
+            pass
+        except OSError as e:
+            errors.append(f"{tid}: {e}")
+    pol = {"control_loop": policy_entry(0, priority)}
+    if worker_tid is not None:
+        pol["outbox"] = policy_entry(worker_tid, w_prio)
+    rest = [int(n) for n in os.listdir("/proc/self/task") if int(n) not in (me, worker_tid)]
+    entries = [policy_entry(t, others) for t in rest]
+    if entries:
+        pol["ros_threads"] = dict(entries[0], ok=all(e["ok"] for e in entries), threads=len(entries))
+    return pol, errors
+
+
 @contextlib.contextmanager
 def normal_priority() -> Iterator[None]:
     """Run the block (and processes it starts) under SCHED_OTHER; restore the policy after."""

@@ -84,8 +84,8 @@ from ..control.controller_manager_ros import ControllerManagerRos, ros_param_sou
 from ..control.outbox import Outbox
 from ..kinematics.chain import chain_joints, parse_name_list
 from ..limits import DEFAULT_MAX_ACCELERATION, JointLimitsArrays, load_joint_limits
-from ..control.realtime import (GcPauses, keep_process_off_cpu, lock_memory, normal_priority, read_policy,
-                                set_thread_fifo)
+from ..control.realtime import GcPauses, fifo_for_process, keep_process_off_cpu, lock_memory, normal_priority, \
+    policy_entry
 from ..exceptions import EtaslError
 from ..jsonfile import write_json
 from ..kr6 import KR6_JOINTS, KR6_LIMITS_FILE
@@ -152,14 +152,147 @@ def _make_hw(kind: str, joints: list[str], limits: JointLimitsArrays, period: fl
     raise EtaslError(f"~hardware must be 'integrator' or 'kuka_rsi', got {kind!r}")
 
 
-def _policy_entry(tid: int, requested: int) -> dict:
-    got = read_policy(tid)
-    ok = (got["policy"] == "SCHED_FIFO" and got["priority"] == requested) if requested > 0 else True
-    return dict(got, requested=f"SCHED_FIFO {requested}" if requested > 0 else "SCHED_OTHER", ok=ok)
+class ControlServices:
+    """The node's Trigger services: ``~stop``, ``~resume``, ``~restart_hardware``, ``~report``, ``~reset_stats``.
+
+    Args:
+        node: the :class:`ControlNode` whose loop, manager and hardware they act on.
+    """
+
+    def __init__(self, node: "ControlNode") -> None:
+        from std_srvs.srv import Trigger, TriggerResponse
+        self.node = node
+        self._resp = TriggerResponse
+        self.services = [rospy.Service("~stop", Trigger, self.stop), rospy.Service("~resume", Trigger, self.resume),
+                         rospy.Service("~restart_hardware", Trigger, self.restart_hardware),
+                         rospy.Service("~report", Trigger, self.report),
+                         rospy.Service("~reset_stats", Trigger, self.reset_stats)]
+
+    def stop(self, req):
+        node = self.node
+        node.loop.hold = True
+        for c in node.cm.controllers:
+            if hasattr(c, "hold"):
+                c.hold(True)
+        return self._resp(success=True, message="braking to standstill, holding")
+
+    def resume(self, req):
+        node = self.node
+        for c in node.cm.controllers:
+            if hasattr(c, "hold"):
+                c.hold(False)
+        node.loop.hold = False
+        lost = [c.name for c in node.cm.controllers
+                if c.state == ABORTED and str(c.abort_reason).startswith("hardware:")]
+        if not lost:
+            return self._resp(success=True, message="resumed")
+        if node.loop.hw_fault or not node.loop.hw_ready:
+            return self._resp(
+                success=False, message=f"hardware not running ({node.supervisor.state()}): {', '.join(lost)} stay "
+                                       f"stopped; re-arm it with ~restart_hardware or wait for auto_reconnect")
+        if not node.cm.switch_controller(lost, [], STRICT, timeout=5.0):
+            return self._resp(success=False, message=f"restarting {lost} failed: {node.cm.last_error}")
+        rospy.loginfo(f"~resume: restarted {', '.join(lost)} after the hardware fault")
+        return self._resp(success=True, message=f"resumed; restarted {', '.join(lost)}")
+
+    def restart_hardware(self, req):
+        node = self.node
+        hw = node.hw
+        if not hasattr(hw, "restart"):
+            return self._resp(success=False, message=f"{type(hw).__name__} has no restart")
+        if not node.loop.hw_fault and not getattr(hw, "fault", ""):
+            return self._resp(success=False, message=f"hardware is {node.supervisor.state()}: nothing to restart")
+        node.loop.request_hw_restart()
+        what = getattr(hw, "waiting_for", "the hardware")
+        rospy.logwarn(f"~restart_hardware: re-armed; waiting for robot: {what}")
+        return self._resp(success=True, message=f"re-armed: waiting for the robot ({what}); controllers "
+                                                f"stay stopped until started (switch_controller or ~resume)")
+
+    def report(self, req):
+        # built and serialised by the outbox worker in the loop's idle time (not mid-cycle)
+        return self._resp(success=True, message=self.node.outbox.call(lambda: json.dumps(self.node.report())))
+
+    def reset_stats(self, req):
+        self.node.loop.reset_stats()
+        return self._resp(success=True, message="cycle statistics reset")
+
+
+class HardwareSupervisor:
+    """The node's supervisor thread (10 Hz, not real time): hardware events logged, ``~hardware_state`` on
+    change, WARNs while waiting for the robot, ``/diagnostics`` at 1 Hz (built in the outbox worker).
+
+    Args:
+        node: the :class:`ControlNode` whose hardware and loop it watches.
+    """
+
+    def __init__(self, node: "ControlNode") -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+        from std_msgs.msg import String
+        self.node = node
+        self._String = String
+        self._diag_pub = rospy.Publisher("/diagnostics", DiagnosticArray, queue_size=2)
+        self._hw_pub = rospy.Publisher("~hardware_state", String, queue_size=1, latch=True)
+        self._diag_cls = DiagnosticArray
+        self._stop_evt = threading.Event()
+        self.thread = threading.Thread(target=self._run, name="supervisor", daemon=True)
+
+    def start(self) -> None:
+        self.thread.start()
+
+    def stop(self) -> None:
+        self._stop_evt.set()
+
+    def state(self) -> str:
+        """``running``, ``waiting for robot: ...`` or ``error: ...`` (the ~hardware_state text)."""
+        from ..control.diagnostics import hardware_level
+        return hardware_level(self.node.report_light())[1]
+
+    def _run(self) -> None:
+        """10 Hz: hardware events and state (log, ~hardware_state), waiting WARNs, /diagnostics at 1 Hz."""
+        from ..control.diagnostics import to_status_list
+        warn_period = float(rospy.get_param("~wait_warn_period", 5.0))
+        last_state = None
+        next_warn = _time.monotonic() + min(warn_period, 2.0)
+        next_diag = _time.monotonic() + 1.0
+        t_wait = _time.monotonic()
+        node = self.node
+        log = {"info": rospy.loginfo, "warn": rospy.logwarn, "error": rospy.logerr}
+        while not self._stop_evt.wait(0.1):
+            try:
+                if hasattr(node.hw, "pop_events"):
+                    for _, level, text in node.hw.pop_events():
+                        if level != "error":          # errors are logged by the loop (hardware: ...)
+                            log.get(level, rospy.loginfo)(f"RSI: {text}")
+                state = self.state()
+                now = _time.monotonic()
+                if state != last_state:
+                    self._hw_pub.publish(self._String(data=state))
+                    if state.startswith("waiting for robot") or state.startswith("connecting"):
+                        t_wait = now
+                    last_state = state
+                if not node.loop.hw_ready and now >= next_warn and state.startswith("waiting for robot"):
+                    what = getattr(node.hw, "waiting_for", "the hardware's first cycle")
+                    rospy.logwarn(f"waiting for robot: {what} for {now - t_wait:.0f} s")
+                    next_warn = now + warn_period
+                if now >= next_diag:
+                    next_diag = now + 1.0
+                    node.outbox.call(self._publish_diagnostics, to_status_list)
+            except Exception as e:  # noqa: BLE001 - supervision must not kill the node
+                rospy.logwarn_throttle(10, f"supervisor: {e}")
+
+    def _publish_diagnostics(self, to_status_list) -> None:
+        """Build and publish /diagnostics (in the outbox worker: the loop's idle time)."""
+        arr = self._diag_cls(status=to_status_list(self.node.report(), rospy.get_name()))
+        arr.header.stamp = rospy.Time.from_sec(self.node.loop.time) if self.node.sim_time else rospy.Time.now()
+        self._diag_pub.publish(arr)
 
 
 class ControlNode:
-    """Builds everything from parameters; ``spin()`` runs the loop in the calling thread."""
+    """Builds everything from parameters; ``spin()`` runs the loop in the calling thread.
+
+    Its parts: :class:`ControlServices` (the Trigger services), :class:`HardwareSupervisor` (hardware
+    state, diagnostics); real-time setup through :mod:`..control.realtime`.
+    """
 
     def __init__(self) -> None:
         self._gc_pauses = GcPauses().install()
@@ -192,69 +325,19 @@ class ControlNode:
             self.hw.add_reconnect_callback(self.loop.enforcer.reset)
         self.cm.direct_switch = False        # switches only through the running loop
         self.cm_ros = ControllerManagerRos(self.cm)
-        from std_msgs.msg import String
-        from std_srvs.srv import Trigger, TriggerResponse
-        self._trigger_resp = TriggerResponse
-        self._String = String
-        self._srvs = [rospy.Service("~stop", Trigger, self._stop), rospy.Service("~resume", Trigger, self._resume),
-                      rospy.Service("~restart_hardware", Trigger, self._restart_hardware),
-                      rospy.Service("~report", Trigger, self._report),
-                      rospy.Service("~reset_stats", Trigger, self._reset_stats)]
-        from diagnostic_msgs.msg import DiagnosticArray
-        self._diag_pub = rospy.Publisher("/diagnostics", DiagnosticArray, queue_size=2)
-        self._hw_pub = rospy.Publisher("~hardware_state", String, queue_size=1, latch=True)
-        self._diag_cls = DiagnosticArray
+        self.services = ControlServices(self)
+        self.supervisor = HardwareSupervisor(self)
         self.rt_policies: dict = {}
         self._memory_locked: bool | None = None
-        self._stop_evt = threading.Event()
         self._t_start = _time.monotonic()
-        self._supervisor = threading.Thread(target=self._supervise, name="supervisor", daemon=True)
         self._initial = list(rospy.get_param("~controllers", []))
 
-    # -- services -------------------------------------------------------------
     def _publish_clock(self, t: float) -> None:
         m = self._clock_msg
         secs = int(t)
         m.clock.secs = secs
         m.clock.nsecs = int((t - secs) * 1e9)
         self._clock_pub.publish(m)
-
-    def _stop(self, req):
-        self.loop.hold = True
-        for c in self.cm.controllers:
-            if hasattr(c, "hold"):
-                c.hold(True)
-        return self._trigger_resp(success=True, message="braking to standstill, holding")
-
-    def _resume(self, req):
-        for c in self.cm.controllers:
-            if hasattr(c, "hold"):
-                c.hold(False)
-        self.loop.hold = False
-        lost = [c.name for c in self.cm.controllers
-                if c.state == ABORTED and str(c.abort_reason).startswith("hardware:")]
-        if not lost:
-            return self._trigger_resp(success=True, message="resumed")
-        if self.loop.hw_fault or not self.loop.hw_ready:
-            return self._trigger_resp(
-                success=False, message=f"hardware not running ({self._hw_state()}): {', '.join(lost)} stay "
-                                       f"stopped; re-arm it with ~restart_hardware or wait for auto_reconnect")
-        if not self.cm.switch_controller(lost, [], STRICT, timeout=5.0):
-            return self._trigger_resp(success=False, message=f"restarting {lost} failed: {self.cm.last_error}")
-        rospy.loginfo(f"~resume: restarted {', '.join(lost)} after the hardware fault")
-        return self._trigger_resp(success=True, message=f"resumed; restarted {', '.join(lost)}")
-
-    def _restart_hardware(self, req):
-        hw = self.hw
-        if not hasattr(hw, "restart"):
-            return self._trigger_resp(success=False, message=f"{type(hw).__name__} has no restart")
-        if not self.loop.hw_fault and not getattr(hw, "fault", ""):
-            return self._trigger_resp(success=False, message=f"hardware is {self._hw_state()}: nothing to restart")
-        self.loop.request_hw_restart()
-        what = getattr(hw, "waiting_for", "the hardware")
-        rospy.logwarn(f"~restart_hardware: re-armed; waiting for robot: {what}")
-        return self._trigger_resp(success=True, message=f"re-armed: waiting for the robot ({what}); controllers "
-                                                        f"stay stopped until started (switch_controller or ~resume)")
 
     def report(self) -> dict:
         d = self.loop.report()
@@ -271,20 +354,6 @@ class ControlNode:
             d["hw_peer"] = f"{peer[0]}:{peer[1]}"
         return d
 
-    def _report(self, req):
-        # built and serialised by the outbox worker in the loop's idle time (not mid-cycle)
-        return self._trigger_resp(success=True, message=self.outbox.call(lambda: json.dumps(self.report())))
-
-    def _reset_stats(self, req):
-        self.loop.reset_stats()
-        return self._trigger_resp(success=True, message="cycle statistics reset")
-
-    # -- supervision (not real time) --------------------------------------------------------
-    def _hw_state(self) -> str:
-        """``running``, ``waiting for robot: ...`` or ``error: ...`` (the ~hardware_state text)."""
-        from ..control.diagnostics import hardware_level
-        return hardware_level(self.report_light())[1]
-
     def report_light(self) -> dict:
         """The hardware part of the report (cheap: no statistics)."""
         d = {"hw_ready": self.loop.hw_ready, "hw_fault": self.loop.hw_fault}
@@ -294,44 +363,6 @@ class ControlNode:
             d["hw_waiting_for"] = self.hw.waiting_for
             d["hw_rejected"] = int(getattr(self.hw, "rejected_datagrams", 0))
         return d
-
-    def _supervise(self) -> None:
-        """10 Hz: hardware events and state (log, ~hardware_state), waiting WARNs, /diagnostics at 1 Hz."""
-        from ..control.diagnostics import to_status_list
-        warn_period = float(rospy.get_param("~wait_warn_period", 5.0))
-        last_state = None
-        next_warn = _time.monotonic() + min(warn_period, 2.0)
-        next_diag = _time.monotonic() + 1.0
-        t_wait = _time.monotonic()
-        log = {"info": rospy.loginfo, "warn": rospy.logwarn, "error": rospy.logerr}
-        while not self._stop_evt.wait(0.1):
-            try:
-                if hasattr(self.hw, "pop_events"):
-                    for _, level, text in self.hw.pop_events():
-                        if level != "error":          # errors are logged by the loop (hardware: ...)
-                            log.get(level, rospy.loginfo)(f"RSI: {text}")
-                state = self._hw_state()
-                now = _time.monotonic()
-                if state != last_state:
-                    self._hw_pub.publish(self._String(data=state))
-                    if state.startswith("waiting for robot") or state.startswith("connecting"):
-                        t_wait = now
-                    last_state = state
-                if not self.loop.hw_ready and now >= next_warn and state.startswith("waiting for robot"):
-                    what = getattr(self.hw, "waiting_for", "the hardware's first cycle")
-                    rospy.logwarn(f"waiting for robot: {what} for {now - t_wait:.0f} s")
-                    next_warn = now + warn_period
-                if now >= next_diag:
-                    next_diag = now + 1.0
-                    self.outbox.call(self._publish_diagnostics, to_status_list)
-            except Exception as e:  # noqa: BLE001 - supervision must not kill the node
-                rospy.logwarn_throttle(10, f"supervisor: {e}")
-
-    def _publish_diagnostics(self, to_status_list) -> None:
-        """Build and publish /diagnostics (in the outbox worker: the loop's idle time)."""
-        arr = self._diag_cls(status=to_status_list(self.report(), rospy.get_name()))
-        arr.header.stamp = rospy.Time.from_sec(self.loop.time) if self.sim_time else rospy.Time.now()
-        self._diag_pub.publish(arr)
 
     # -- run ----------------------------------------------------------------------
     def _load_initial(self) -> list[str]:
@@ -349,30 +380,8 @@ class ControlNode:
     def _realtime(self, prio: int) -> None:
         """SCHED_FIFO for every thread of the process (loop prio, outbox worker prio-5, the rest prio-10);
         what the kernel reports is kept in ``rt_policies`` and every refusal is logged."""
-        me = threading.get_native_id()
         worker = self.outbox.thread.native_id if self.outbox.thread is not None else None
-        all_threads = bool(rospy.get_param("~rt_all_threads", True))
-        others = max(1, prio - 10) if all_threads else 0
-        w_prio = max(1, prio - 5) if all_threads else 0
-        errors = []
-        for name in os.listdir("/proc/self/task"):
-            tid = int(name)
-            want = prio if tid == me else (w_prio if tid == worker else others)
-            if want <= 0:
-                continue
-            try:
-                set_thread_fifo(want, 0 if tid == me else tid)
-            except ProcessLookupError:
-                pass
-            except OSError as e:
-                errors.append(f"{tid}: {e}")
-        pol = {"control_loop": _policy_entry(0, prio)}
-        if worker is not None:
-            pol["outbox"] = _policy_entry(worker, w_prio)
-        rest = [int(n) for n in os.listdir("/proc/self/task") if int(n) not in (me, worker)]
-        entries = [_policy_entry(t, others) for t in rest]
-        if entries:
-            pol["ros_threads"] = dict(entries[0], ok=all(e["ok"] for e in entries), threads=len(entries))
+        pol, errors = fifo_for_process(prio, worker, bool(rospy.get_param("~rt_all_threads", True)))
         pol.update(getattr(self.hw, "rt_policies", {}) or {})
         self.rt_policies = pol
         bad = [n for n, p in pol.items() if not p.get("ok")]
@@ -407,11 +416,11 @@ class ControlNode:
             # a free-running loop owns ROS time and has no deadline: it publishes in its own cycle
             # (as before), so publications keep their place in ROS time
             self.outbox.start()
-        self._supervisor.start()      # before the priorities are set: it gets the other threads' one
+        self.supervisor.start()       # before the priorities are set: it gets the other threads' one
         if prio > 0:
             self._realtime(prio)
         else:
-            pol = {"control_loop": _policy_entry(0, 0)}
+            pol = {"control_loop": policy_entry(0, 0)}
             pol.update(getattr(self.hw, "rt_policies", {}) or {})
             self.rt_policies = pol
         if hasattr(self.hw, "waiting_for"):
@@ -432,7 +441,7 @@ class ControlNode:
             self.shutdown()
 
     def shutdown(self) -> None:
-        self._stop_evt.set()
+        self.supervisor.stop()
         try:
             self.cm.stop_all(self.loop.time)
         except Exception:  # noqa: BLE001
