@@ -57,6 +57,18 @@ def _code(s: float) -> int:
     return g3.ALIGNED if s > 0 else g3.ANTI_ALIGNED
 
 
+def _alignment_and_side(fn: str, s: float, side: int) -> dict[str, int]:
+    """The ``alignment`` (from the resolved sign ``s``) and ``side`` arguments, those that geometric3's
+    ``fn`` takes, in that order."""
+    names = [a.name for a in g3.MATES[fn].args]
+    out = {}
+    if "alignment" in names:
+        out["alignment"] = _code(s)
+    if "side" in names:
+        out["side"] = side
+    return out
+
+
 def mate_call(mate: Mate) -> MateCall:
     """The geometric3 function and arguments of ``mate`` (see module doc)."""
     rm: ResolvedMate = resolve_mate(mate)
@@ -94,11 +106,7 @@ def mate_call(mate: Mate) -> MateCall:
         ent("a", ia, ka)
         ent("b", ib, kb)
         vals["distance"] = rm.value
-        names = [a.name for a in g3.MATES[fn].args]
-        if "alignment" in names:
-            vals["alignment"] = _code(rm.s)
-        if "side" in names:
-            vals["side"] = side
+        vals.update(_alignment_and_side(fn, rm.s, side))
     elif t == "angle":
         fn = f"Angle_{ka}_{kb}"
         ent("a", ia, ka)
@@ -114,11 +122,7 @@ def mate_call(mate: Mate) -> MateCall:
         else:
             ent("b", ib, kb)
         vals["r"] = rm.radius
-        names = [a.name for a in g3.MATES[fn].args]
-        if "alignment" in names:
-            vals["alignment"] = _code(rm.s)
-        if "side" in names:
-            vals["side"] = side
+        vals.update(_alignment_and_side(fn, rm.s, side))
     vals.pop("center", None)
     return MateCall(fn, pts, drs, vals, g3.MATES[fn].dof)
 
