@@ -600,3 +600,29 @@ def test_cad_to_task_lua_output_is_the_python_task(tmp_path):
     runs = [run(solver_for(c), 400, np.zeros(0), ["+global." + first]) for c in (a, b)]
     assert np.max(np.abs(runs[0][1])) > 1e-3
     assert np.allclose(runs[0][1], runs[1][1], atol=1e-9, rtol=0) and runs[0][2] == runs[1][2]
+
+
+def test_peg_in_hole_compliant_insert_twins_agree():
+    """compliant_insert: the same rows and monitors in both twins, and the same motion while a moment
+    about the tip and an axial load act (the tool turns with the moment, the push is limited)."""
+    tp = {"compliant_insert": True, "n_pegs": 1}
+    a, _ = load(os.path.join(TASKS, "peg_in_hole.lua"), task_params=tp)
+    b, _ = load(os.path.join(TASKS, "peg_in_hole.py"), task_params=tp)
+    assert _spec(a) == _spec(b)
+    assert {"insert_1_moment_x", "insert_1_moment_y", "insert_1.depth"} <= {r.name.split("[")[0] for r in b.rows}
+    assert "insert_1_timeout" in {m.name for m in b.monitors}
+    res = []
+    for ctx in (a, b):
+        s = solver_for(ctx)
+        q = np.array(HOME, dtype=float)
+        s.start(q, 0.0)
+        assert s.activate_cmd("+global.insert_1")[0]
+        for k in range(150):
+            # a load of 10 N against the push and a moment of 0.5 N m about the tool's x axis after 0.1 s
+            w = np.array([0.0, 0.0, 10.0, 0.5, 0.0, 0.0]) if k > 25 else np.zeros(6)
+            s.set_input("netft_data", w)
+            s.update(q, k * DT)
+            q = q + s.qdot * DT
+        res.append(q)
+    assert np.max(np.abs(res[1] - HOME)) > 1e-3
+    assert np.allclose(res[0], res[1], atol=1e-9, rtol=0)

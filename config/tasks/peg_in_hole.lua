@@ -57,6 +57,14 @@ P = {
     search_speed = 0.01,          -- [m/s] path speed along the spiral
     search_radius = 3.0e-3,       -- [m] spiral radius at which the search gives up (retry from line-up)
     search_found_depth = 0.8e-3,  -- [m] tip depth below the entry that means "found: in the hole"
+    -- compliant insertion (the physics world's; see peg_in_hole.py): turn about the tip with the measured
+    -- moment, push at most compliant_push, compliant_vmax, done by the peg's depth, timeout -> retry
+    compliant_insert = false,
+    compliant_vmax = 0.03,        -- [m/s] axial speed
+    compliant_push = 35.0,        -- [N] in-QP limit of the axial load (above contact_force, below force_cap)
+    compliant_timeout = 3.0,      -- [s] insert_i without reaching the depth: back to the line-up (a retry)
+    compliant_depth_tol = 1e-4,   -- [m] insert done: the peg's tip this close to the depth target
+    insert_rot_stiffness = 12000.0,  -- [N m/rad] model stiffness of the moment rows
 }
 if task_params then
     for k, v in pairs(task_params) do
@@ -180,6 +188,37 @@ function search_group(i, ph, zh, xh, yh, f_ax, depth)
                  "-global.search_" .. i .. " +global.insertion_lineup_" .. i)
 end
 
+-- insert_i with compliant_insert (peg_in_hole.py insert_compliant): the tip on the insertion axis; the peg's
+-- tip depth (robot tip less f_ax / contact_stiffness) to depth_target at compliant_vmax; the load under
+-- compliant_push; the tip's tilt about the tool's latched x and y axes follows the moment about the tip
+-- (M_tip = M_ft - r x F, bias latched); done by the peg's depth, compliant_timeout -> back to the line-up
+function insert_compliant(i, ref, zh, R_ft, f_ax, depth)
+    Coincident_point_line(law{name = "insert_" .. i .. ".axis", weight = P.insert_lateral_weight, point_a = p_tip,
+                              point_b = ref, dir_b = zh})
+    local depth_peg = depth - f_ax / P.contact_stiffness
+    Constraint{context = ctx, name = "insert_" .. i .. ".depth", model = depth, meas = depth_peg, target = depth_target,
+               K = K, controller = "time_optimal", max_velocity = P.compliant_vmax, max_acceleration = P.insert_amax}
+    Constraint{context = ctx, name = "insert_" .. i .. "_force_limit", model = depth * P.contact_stiffness,
+               meas = f_ax, target_upper = P.compliant_push, K = P.K_force, weight = 10.0}
+    local lever = dot(p_tip - origin(T_ft), unit_z(R_ft))        -- [m] ft_frame -> tip along the tool axis
+    local f, m = force(netft), torque(netft)
+    local m_x = coord_x(m) + lever * coord_y(f)                  -- moment about the tip, ft_frame axes [N m]
+    local m_y = coord_y(m) - lever * coord_x(f)
+    local x0 = initial_value(time, unit_x(R_ft))
+    local y0 = initial_value(time, unit_y(R_ft))
+    local k = P.insert_rot_stiffness
+    -- a tilt about x0 turns z towards -y0, about y0 towards +x0
+    Constraint{context = ctx, name = "insert_" .. i .. "_moment_x", model = -k * dot(z_tip, y0),
+               meas = -(m_x - initial_value(time, m_x)), target = 0.0, K = P.K_force, weight = 10.0}
+    Constraint{context = ctx, name = "insert_" .. i .. "_moment_y", model = k * dot(z_tip, x0),
+               meas = -(m_y - initial_value(time, m_y)), target = 0.0, K = P.K_force, weight = 10.0}
+    exit_monitor("insert_" .. i .. "_done", abs(depth_peg - depth_target), {lower = P.compliant_depth_tol},
+                 "-global.insert_" .. i .. " +global.hold")
+    local t0 = initial_value(time, time)
+    exit_monitor("insert_" .. i .. "_timeout", time - t0, {upper = P.compliant_timeout},
+                 "-global.insert_" .. i .. " +global.insertion_lineup_" .. i)
+end
+
 -- global: gripper above the table (hard) -------------------------------------------------------
 Constraint{context = ctx, name = "gripper_above_table",
            expr = signed_distance_point_plane(origin(T_ee), vector(0.0, 0.0, LAYOUT.table_top_z),
@@ -233,16 +272,20 @@ for i = 1, N do
     -- the insertion axis goes through the tip's lateral position at activation (line-up or found position)
     local p_act = initial_value(time, p_tip)
     local ref = p_act - zh * dot(p_act - ph, zh)
-    goal = place("insert_" .. i, ref, zh, depth_target, P.insert_vmax, P.insert_amax, P.insert_lateral_weight)
     -- axial load on the tool [N], > 0 when pushing in: bias latched at activation, gravity compensated
     local g_ft = inv(rotation(T_ft)) * vector(0.0, 0.0, -9.81 * P.payload_mass)   -- payload weight in ft_frame
     local fz_meas = coord_z(force(netft))
     local f_ax = -(fz_meas - initial_value(time, fz_meas)) + (coord_z(g_ft) - initial_value(time, coord_z(g_ft)))
     local depth = signed_distance_point_plane(p_tip, ph, zh)
-    Constraint{context = ctx, name = "insert_" .. i .. "_force_limit", model = depth * P.contact_stiffness,
-               meas = f_ax, target_upper = P.force_limit, K = P.K_force, weight = 10.0}
-    exit_monitor("insert_" .. i .. "_done", distance_point_plane(p_tip, goal, zh), {lower = P.depth_tol},
-                 "-global.insert_" .. i .. " +global.hold")
+    if P.compliant_insert then
+        insert_compliant(i, ref, zh, rotation(T_ft), f_ax, depth)
+    else
+        goal = place("insert_" .. i, ref, zh, depth_target, P.insert_vmax, P.insert_amax, P.insert_lateral_weight)
+        Constraint{context = ctx, name = "insert_" .. i .. "_force_limit", model = depth * P.contact_stiffness,
+                   meas = f_ax, target_upper = P.force_limit, K = P.K_force, weight = 10.0}
+        exit_monitor("insert_" .. i .. "_done", distance_point_plane(p_tip, goal, zh), {lower = P.depth_tol},
+                     "-global.insert_" .. i .. " +global.hold")
+    end
     exit_monitor("insert_" .. i .. "_force_cap", f_ax, {upper = P.force_cap},
                  "-global.insert_" .. i .. " +global.insertion_lineup_" .. i)
     if P.search then

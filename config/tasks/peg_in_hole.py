@@ -44,6 +44,10 @@ insert_i             along the hole axis to ``depth_target``, force-capped:     
                      ``distance_point_plane`` < ``depth_tol``
                      (``search``) axial load > ``contact_force`` with the peg's   ``-global.insert_i +global.search_i``
                      tip < ``contact_depth`` deep (on the surface): the search
+                     (``compliant_insert``) Coincident_point_line instead of      (``compliant_timeout``: back to
+                     Concentric, moment rows turn the tool about the tip, the     line-up = retry)
+                     peg's depth to the target at ``compliant_vmax`` under
+                     ``compliant_push`` (``insert_compliant``)
 search_i             spiral (``search_pitch``, ``search_speed``) on the entry      ``-global.search_i +global.insert_i`` (found:
                      plane around the tip's position at activation, Concentric     ``search_found_depth`` deep; insert_i's
                      to the moving point + a force row pushing ``search_push``    axis is latched at the tip's position)
@@ -95,7 +99,8 @@ import casadi as _ca
 
 from etasl_ros_control.devices.peg_geometry import invert_transform as _inv_T, load_layout as _load_layout
 from etasl_ros_control.expressions.types import Rotation as _Rotation
-from etasl_ros_control.geometric3 import (ALIGNED, ANTI_ALIGNED, Coincident_point_plane, Concentric,
+from etasl_ros_control.geometric3 import (ALIGNED, ANTI_ALIGNED, Coincident_point_line, Coincident_point_plane,
+                                          Concentric,
                                           Distance_point_plane, angle_line_line, distance_point_line,
                                           distance_point_plane, distance_point_point, signed_distance_point_plane)
 
@@ -142,6 +147,19 @@ DEFAULTS = {
     "search_speed": 0.01,         # [m/s] path speed along the spiral
     "search_radius": 3.0e-3,      # [m] spiral radius at which the search gives up (retry from line-up)
     "search_found_depth": 0.8e-3,  # [m] tip depth below the entry that means "found: in the hole"
+    # compliant insertion (the physics world's, on with ``compliant_insert``): insert_i turns the tool
+    # about the peg's tip with the moment the world exerts there (force rows on the tip's tilt, an
+    # admittance of K_force / insert_rot_stiffness [rad/s per N m]) instead of holding the line-up's
+    # orientation rigidly, pushes at most ``compliant_push`` (under the cap: a wedged peg gets the time to
+    # turn into line), moves at ``compliant_vmax``, ends when the peg's tip (robot tip less the
+    # compliance's give) is at the depth target, and retries from the line-up after ``compliant_timeout``
+    "compliant_insert": False,
+    "compliant_vmax": 0.03,       # [m/s] axial speed (0.15 m/s meets the chamfer faster than the tool springs yield)
+    "compliant_push": 35.0,       # [N] in-QP limit of the axial load (above contact_force, below force_cap)
+    "compliant_timeout": 3.0,     # [s] insert_i without reaching the depth: back to the line-up (a retry)
+    "compliant_depth_tol": 1e-4,  # [m] insert done: the peg's tip this close to the depth target
+    "insert_rot_stiffness": 12000.0,  # [N m/rad] model stiffness of the moment rows: loop gain
+                                      # K_force dt k_env / this <= 0.14 for a peg wedged 15 mm deep (k_env ~ 7e3 N m/rad)
 }
 
 #: [m] tip within this of the grasp pose: the fingers (ee, grasp_from_tip 0.105 m above the tip) are 5 mm
@@ -248,6 +266,41 @@ def search_group(i, ph, zh, xh, yh, f_ax, depth):
                 actionname="exit", argument=f"-global.search_{i} +global.insertion_lineup_{i}")
 
 
+def insert_compliant(i, ref, zh, R_ft, f_ax, depth):
+    """Rows and monitors of ``insert_i`` with ``compliant_insert``: the tip on the insertion axis
+    (``Coincident_point_line``, weight ``insert_lateral_weight``); the peg's tip depth (robot tip less
+    the compliance's give f_ax / contact_stiffness) to ``depth_target`` at ``compliant_vmax``; the axial
+    load under ``compliant_push``; two moment rows: the tip's tilt about the tool's x and y axes (latched
+    at activation) follows the moment the world exerts about the tip, M_tip = M_ft - r x F (r: ft_frame
+    -> tip along z, bias latched at activation), d(k tilt)/dt = K_force M_tip. Done: the peg's tip within
+    ``compliant_depth_tol`` of the target; ``compliant_timeout`` -> back to the line-up (a retry)."""
+    Coincident_point_line(name=f"insert_{i}.axis", weight=P["insert_lateral_weight"], point_a=p_tip, point_b=ref,
+                          dir_b=zh, **_mate_kw())
+    depth_peg = depth - f_ax / P["contact_stiffness"]
+    ctx.constraint(name=f"insert_{i}.depth", model=depth, meas=depth_peg, target=depth_target, K=K,
+                   controller="time_optimal", max_velocity=P["compliant_vmax"], max_acceleration=P["insert_amax"])
+    ctx.constraint(name=f"insert_{i}_force_limit", model=depth * P["contact_stiffness"], meas=f_ax,
+                   target_upper=P["compliant_push"], K=P["K_force"], weight=10.0)
+    lever = dot(p_tip - origin(T_ft), unit_z(R_ft))            # [m] ft_frame -> tip along the tool axis
+    f, m = netft.force, netft.torque
+    m_x = coord_x(m) + lever * coord_y(f)                      # moment about the tip, ft_frame axes [N m]
+    m_y = coord_y(m) - lever * coord_x(f)
+    ux, uy = unit_x(R_ft), unit_y(R_ft)
+    x0 = vector(ctx.latch(coord_x(ux)), ctx.latch(coord_y(ux)), ctx.latch(coord_z(ux)))
+    y0 = vector(ctx.latch(coord_x(uy)), ctx.latch(coord_y(uy)), ctx.latch(coord_z(uy)))
+    k = P["insert_rot_stiffness"]
+    # a tilt about x0 turns z towards -y0, about y0 towards +x0
+    ctx.constraint(name=f"insert_{i}_moment_x", model=-k * dot(z_tip, y0), meas=-(m_x - ctx.latch(m_x)),
+                   target=0.0, K=P["K_force"], weight=10.0)
+    ctx.constraint(name=f"insert_{i}_moment_y", model=k * dot(z_tip, x0), meas=-(m_y - ctx.latch(m_y)),
+                   target=0.0, K=P["K_force"], weight=10.0)
+    ctx.monitor(name=f"insert_{i}_done", expr=abs_(depth_peg - depth_target), lower=P["compliant_depth_tol"],
+                actionname="exit", argument=f"-global.insert_{i} +global.hold")
+    t0 = ctx.latch(ctx.time)
+    ctx.monitor(name=f"insert_{i}_timeout", expr=ctx.time - t0, upper=P["compliant_timeout"],
+                actionname="exit", argument=f"-global.insert_{i} +global.insertion_lineup_{i}")
+
+
 # global: gripper above the table (hard) ----------------------------------------
 ctx.constraint(name="gripper_above_table",
                expr=signed_distance_point_plane(origin(T_ee), vector(0.0, 0.0, layout.table_top_z),
@@ -302,20 +355,23 @@ for i in range(1, N + 1):
         # a line-up (within lineup_lateral_tol), the found position after a search
         p_act = vector(ctx.latch(coord_x(p_tip)), ctx.latch(coord_y(p_tip)), ctx.latch(coord_z(p_tip)))
         ref = p_act - zh * dot(p_act - ph, zh)
-        goal = place(f"insert_{i}", ref, zh, depth_target, axial_vmax=P["insert_vmax"], axial_amax=P["insert_amax"],
-                     weight=P["insert_lateral_weight"])
-        # axial load on the tool [N], >0 when pushing in: bias latched at activation, gravity compensated
         R_ft = rotation(T_ft)
+        # axial load on the tool [N], >0 when pushing in: bias latched at activation, gravity compensated
         g_ft = transpose(R_ft) * vector(0.0, 0.0, -9.81 * P["payload_mass"])   # payload weight in ft_frame
         fz_meas = coord_z(netft.force)
         fz_bias = ctx.latch(fz_meas)
         gz_bias = ctx.latch(coord_z(g_ft))
         f_ax = -(fz_meas - fz_bias) + (coord_z(g_ft) - gz_bias)
         depth = signed_distance_point_plane(p_tip, ph, zh)
-        ctx.constraint(name=f"insert_{i}_force_limit", model=depth * P["contact_stiffness"], meas=f_ax,
-                       target_upper=P["force_limit"], K=P["K_force"], weight=10.0)
-        ctx.monitor(name=f"insert_{i}_done", expr=distance_point_plane(p_tip, goal, zh), lower=P["depth_tol"],
-                    actionname="exit", argument=f"-global.insert_{i} +global.hold")
+        if P["compliant_insert"]:
+            insert_compliant(i, ref, zh, R_ft, f_ax, depth)
+        else:
+            goal = place(f"insert_{i}", ref, zh, depth_target, axial_vmax=P["insert_vmax"],
+                         axial_amax=P["insert_amax"], weight=P["insert_lateral_weight"])
+            ctx.constraint(name=f"insert_{i}_force_limit", model=depth * P["contact_stiffness"], meas=f_ax,
+                           target_upper=P["force_limit"], K=P["K_force"], weight=10.0)
+            ctx.monitor(name=f"insert_{i}_done", expr=distance_point_plane(p_tip, goal, zh), lower=P["depth_tol"],
+                        actionname="exit", argument=f"-global.insert_{i} +global.hold")
         ctx.monitor(name=f"insert_{i}_force_cap", expr=f_ax, upper=P["force_cap"],
                     actionname="exit", argument=f"-global.insert_{i} +global.insertion_lineup_{i}")
         if P["search"]:

@@ -26,7 +26,12 @@ from ..rotations import homogeneous, matrix_to_quat, quat_to_matrix
 from ..solver import StepStatus, TaskSolver
 from .pose_filter import average_pose
 
-__all__ = ["CellRunConfig", "CellSim", "average_poses"]
+__all__ = ["CellRunConfig", "CellSim", "average_poses", "PHYSICS_TASK_PARAMS"]
+
+#: the peg task's parameters for a world that judges contact physically (``physics="mujoco"``): the
+#: compliant insertion (task docstring, docs/scene.md "Compliant insertion"): slow, force-limited,
+#: turning about the tip with the measured moment, ended by the peg's depth or a timeout (a retry)
+PHYSICS_TASK_PARAMS = {"compliant_insert": True}
 
 
 @dataclasses.dataclass
