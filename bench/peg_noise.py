@@ -29,9 +29,6 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "src"))
 
 OUT_JSON = os.path.join(ROOT, "results", "bench-peg-noise.json")
-#: insertion speed with the engine [m/s]: at the task's 0.15 m/s the compliant tool meets the chamfer
-#: faster than its springs can move the peg over and the force cap trips (docs/scene.md)
-INSERT_VMAX_PHYSICS = 0.03
 
 
 def parse_sigmas(text: str) -> list[float]:
@@ -47,11 +44,12 @@ def parse_sigmas(text: str) -> list[float]:
 
 def run_one(peg_set: str, seed: int, sigma_mm: float, scans: int, n_pegs: int, search: bool) -> dict:
     """One offline run with the engine; the figures the sweep aggregates."""
+    from etasl_ros_control.sequence.cell_sim import PHYSICS_TASK_PARAMS
     from etasl_ros_control.sequence.offline import OfflineConfig, run_offline
 
     cfg = OfflineConfig(peg_set=peg_set, seed=seed, noise=sigma_mm > 0.0, n_scans=scans, n_pegs=n_pegs,
                         physics="mujoco", camera_sigma_mm=sigma_mm, record=False,
-                        task_params={"insert_vmax": INSERT_VMAX_PHYSICS, "search": bool(search)})
+                        task_params={**PHYSICS_TASK_PARAMS, "search": bool(search)})
     res, run = run_offline(cfg)
     pegs = res["pegs"]
     return {"peg_set": peg_set, "seed": seed, "succeeded": bool(res["succeeded"]), "abort_reason": res["abort_reason"],
@@ -62,7 +60,16 @@ def run_one(peg_set: str, seed: int, sigma_mm: float, scans: int, n_pegs: int, s
             "search_time_s": sum(p.get("search_time_s", 0.0) for p in pegs),
             "search_path_mm": sum(p.get("search_path_mm", 0.0) for p in pegs),
             "lateral_error_max_mm": max((p["lateral_error_mm"] for p in pegs if p["lateral_error_mm"] is not None),
-                                        default=None)}
+                                        default=None),
+            "depth_error_max_mm": max((p["depth_error_mm"] for p in pegs if p.get("depth_error_mm") is not None),
+                                      default=None),
+            "peg_states": [p.get("state") for p in pegs]}
+
+
+def physics_task_params() -> dict:
+    from etasl_ros_control.sequence.cell_sim import PHYSICS_TASK_PARAMS
+
+    return dict(PHYSICS_TASK_PARAMS)
 
 
 def sweep_entry(sigma_mm: float, scans: int, search: bool, runs: list[dict], wall_s: float) -> dict:
@@ -78,7 +85,7 @@ def sweep_entry(sigma_mm: float, scans: int, search: bool, runs: list[dict], wal
             "collisions": sum(r["collisions"] for r in runs), "contacts": sum(r["contacts"] for r in runs),
             "search_time_s": sum(r["search_time_s"] for r in runs),
             "search_path_mm": sum(r["search_path_mm"] for r in runs), "world": "mujoco", "harness": "offline",
-            "insert_vmax_m_s": INSERT_VMAX_PHYSICS, "wall_s": wall_s,
+            "task_params": physics_task_params(), "wall_s": wall_s,
             "per_run": runs}
 
 

@@ -45,9 +45,9 @@ def shifted(T: np.ndarray, along_z: float = 0.0, along_x: float = 0.0) -> np.nda
     return out
 
 
-def pick_peg_1(peg_set: str):
+def pick_peg_1(peg_set: str, params: PhysicsParams = PhysicsParams()):
     layout = load_layout(None, {"peg_set": peg_set})
-    scene = MujocoScene(layout, noise=False)
+    scene = MujocoScene(layout, noise=False, params=params)
     T_grasp = layout.T_base_peg_in_slot(0) @ R_Z90
     drv = Driver(scene, shifted(T_grasp, -0.05))
     drv.move(T_grasp, 0.4, False)
@@ -139,15 +139,25 @@ def _pull(scene, force_n: float, secs: float = 0.15) -> list[float]:
     return out
 
 
-def test_a_pull_beyond_friction_slips_the_peg_out():
-    mu = PhysicsParams().friction_pad
-    capacity = 2 * mu * GRIP_FORCE_N                     # two fingers, Coulomb
-    _, scene, _ = pick_peg_1("h6")
+def test_a_pull_beyond_friction_slips_the_peg_out_of_flat_pads():
+    flat = PhysicsParams(fingertip="flat")
+    capacity = 2 * flat.friction_pad * GRIP_FORCE_N      # two fingers, Coulomb
+    _, scene, _ = pick_peg_1("h6", flat)
     first, second = _pull(scene, 0.5 * capacity)
     assert first < 0.5e-3 and abs(second - first) < 5e-6   # pad shear only, no creep: held
-    _, scene, _ = pick_peg_1("h6")
+    _, scene, _ = pick_peg_1("h6", flat)
     first, second = _pull(scene, 1.2 * capacity)
     assert second > 10e-3                                 # slid out of the fingers
+
+
+def test_the_v_groove_holds_beyond_the_flat_pads_capacity():
+    """mu 1.0 on 45 deg flanks: the closing force lies inside the flanks' friction cone (tan 45 = mu), the
+    groove wedges the peg in (self-locking): a pull 1.2 x the flat pads' 2 mu F does not move it."""
+    p = PhysicsParams()
+    assert p.fingertip == "vgroove"
+    _, scene, _ = pick_peg_1("h6", p)
+    first, second = _pull(scene, 1.2 * 2 * p.friction_pad * GRIP_FORCE_N)
+    assert abs(first) < 0.5e-3 and abs(second - first) < 5e-6
 
 
 def test_scene_plant_runs_the_engine_against_wall_time():
@@ -184,26 +194,45 @@ def test_unknown_world_is_refused_with_the_valid_names():
         ScenePlant(load_layout(), ToolKinematics(), seed=1, noise=False, physics="bullet")
 
 
+def test_fingers_close_at_the_grippers_speed_and_do_not_knock_the_peg_over():
+    """The tool 0.15 mm beside the peg across the fingers: the first finger meets the peg at the servo's
+    0.15 m/s (not 3 m/s, which knocked a peg 0.68 deg over in its slot), the peg is held within 0.1 deg
+    of the tool axis."""
+    layout = load_layout(None, {"peg_set": "h6"})
+    scene = MujocoScene(layout, noise=False)
+    T_grasp = layout.T_base_peg_in_slot(0) @ R_Z90
+    T_grasp[:3, 3] += 0.15e-3 * T_grasp[:3, 0]
+    drv = Driver(scene, shifted(T_grasp, -0.05))
+    drv.move(T_grasp, 0.4, False)
+    drv.hold(0.57, True)
+    drv.move(shifted(T_grasp, -0.05), 0.5, True)
+    assert scene.attached is scene.pegs[0]
+    T_peg, T_tool = scene.world.peg_pose(0), scene.world.tool_pose()
+    assert math.degrees(math.acos(min(1.0, float(np.dot(T_peg[:3, 2], T_tool[:3, 2]))))) < 0.1
+
+
 def test_offline_cell_with_the_engine_inserts_a_peg():
+    from etasl_ros_control.sequence.cell_sim import PHYSICS_TASK_PARAMS
     from etasl_ros_control.sequence.offline import OfflineConfig, run_offline
 
     res, run = run_offline(OfflineConfig(peg_set="h6", seed=1, physics="mujoco", n_pegs=1, record=False,
-                                         task_params={"insert_vmax": 0.03}))
+                                         task_params=dict(PHYSICS_TASK_PARAMS)))
     assert run.scene.state()["world"] == "mujoco"
     peg = res["pegs"][0]
     assert res["succeeded"] and peg["state"] == "inserted" and peg["inserted"]
     assert peg["max_force_n"] < 40.0                      # the task's force cap
 
 
-@pytest.mark.parametrize("search", [True, False])
-def test_a_hole_estimate_off_by_three_chamfers_is_found_by_the_search(search):
-    """The first scan puts the bar 1.5 mm off (3 chamfers): the spiral finds the hole on the first
-    attempt; without it the first attempt ends on the surface at the force cap (a retry)."""
+@pytest.mark.parametrize("search,offset_mm", [(True, 1.0), (True, 1.5), (False, 1.5)])
+def test_a_hole_estimate_off_beyond_the_chamfers_is_found_by_the_search(search, offset_mm):
+    """The first scan puts the bar 1 mm (beyond both chamfers and the clearance) or 1.5 mm off: the spiral
+    finds the hole on the first attempt; without it the first attempt ends on the surface (a retry)."""
+    from etasl_ros_control.sequence.cell_sim import PHYSICS_TASK_PARAMS
     from etasl_ros_control.sequence.offline import OfflineConfig, run_offline
 
     res, _ = run_offline(OfflineConfig(peg_set="h6", seed=1, physics="mujoco", n_pegs=1, record=False,
-                                       hole_bias_m=(1.5e-3, 0.0, 0.0), bias_scans=1,
-                                       task_params={"insert_vmax": 0.03, "search": search}))
+                                       hole_bias_m=(offset_mm * 1e-3, 0.0, 0.0), bias_scans=1,
+                                       task_params={**PHYSICS_TASK_PARAMS, "search": search}))
     peg = res["pegs"][0]
     if search:
         assert peg["contacts"] >= 1 and peg["retries"] == 0 and peg["inserted"]
@@ -211,3 +240,24 @@ def test_a_hole_estimate_off_by_three_chamfers_is_found_by_the_search(search):
         assert peg["max_force_n"] < 40.0
     else:
         assert peg["contacts"] == 0 and peg["retries"] >= 1 and peg["search_time_s"] == 0.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("compliant", [True, False])
+def test_a_tight_h6_fit_inserts_by_the_compliant_insertion(compliant):
+    """h6 seed 5, peg 5 in hole 5: 1.4 um radial clearance, the peg held 0.08 deg off the hole axis (the
+    grasp of a peg the camera saw 0.13 mm off). Rigid, it wedges 1-2 mm deep at every attempt; the
+    compliant insertion turns the tool about the tip with the moment the bore exerts and inserts it."""
+    from etasl_ros_control.sequence.cell_sim import PHYSICS_TASK_PARAMS
+    from etasl_ros_control.sequence.offline import OfflineConfig, run_offline
+
+    tp = dict(PHYSICS_TASK_PARAMS) if compliant else {"insert_vmax": 0.03}
+    res, run = run_offline(OfflineConfig(peg_set="h6", seed=5, physics="mujoco", n_pegs=5, record=False,
+                                         task_params=tp))
+    st = run.scene.state()["pegs"]["peg_5"]
+    assert 0.5 * (run.scene.holes[4].diameter - run.scene.pegs[4].diameter) < 2e-6
+    if compliant:
+        assert res["succeeded"] and st["passed"]
+        assert max(p["max_force_n"] for p in res["pegs"]) < 40.0      # the task's force cap
+    else:
+        assert not res["succeeded"] and not st["passed"]

@@ -189,6 +189,12 @@ class MujocoScene(SceneSim):
         """The rules world's release judgement, but passed is the engine's: in the hole at release and
         the depth error within tolerance (the engine, not a lateral bound, decided that it got in)."""
         peg, hole = self.attached, self._hole
+        ins = self.layout.insertion
+        if (peg is not None and hole is not None and self.contact == ContactState.JAMMED
+                and abs(peg.depth - ins.depth_target) <= ins.depth_tolerance):
+            # at the target depth the peg is in: a tight fit's wall forces (the jam rule's bar force) while
+            # it is held are no jam of a peg that got there (it stays there when released)
+            self.contact = ContactState.SLIDING
         super()._release()
         if peg is not None and peg.state == "inserted" and hole is not None:
             ins = self.layout.insertion

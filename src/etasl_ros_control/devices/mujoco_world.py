@@ -21,9 +21,10 @@ in the robot base frame (MuJoCo's world frame = ``base_link``):
   welded to it, the tool on three slide springs (the layout's axial and lateral
   contact stiffness: the robot's and gripper's compliance), a 6-axis F/T sensor
   site at the tool's origin, the gripper body (mass ``GRIPPER_MASS_KG``) and two
-  Robotiq 2F-85 fingers on slide joints pushed by force actuators
-  (``GRIP_FORCE_N``), coupled like the 2F-85's linkage (``finger_mimic``: the
-  pads close symmetrically, which centres the peg): the peg is held only by pad
+  Robotiq 2F-85 fingers on slide joints driven by velocity servos (``FINGER_SPEED_M_S``,
+  the 2F-85's top speed) limited to ``GRIP_FORCE_N``, coupled like the 2F-85's linkage
+  (``finger_mimic``: the pads close symmetrically, which centres the peg), with V-groove
+  fingertips (``PhysicsParams.fingertip``; or flat pads): the peg is held only by pad
   friction and may slip.
 
 Units: m, kg, s, N, N*m; frames as in :mod:`peg_geometry` (peg frame: tip centre,
@@ -50,6 +51,10 @@ FT_TO_EE_M = 0.101            # [m] ft_frame -> ee (grasp centre) along the tool
 FINGER_STROKE_M = 0.0425      # [m] pad travel per finger, 0 = open (pads 85 mm apart)
 BORE_UNDERCUT_M = 50e-6       # [m] bore boxes start this far below the chamfer (see ring_geoms)
 FINGER_DAMPING = 20.0        # [N s/m] finger slide damping
+FINGER_SPEED_M_S = 0.15       # [m/s] finger speed of the velocity servo (2F-85: 20..150 mm/s), force-limited
+FINGER_SERVO_KV = 2000.0      # [N s/m] servo gain: saturates at GRIP_FORCE_N once the pads are blocked
+PEG_RADIUS_NOMINAL_M = 0.010  # [m] the pegs' nominal radius (20 mm): the V-groove's reference
+GROOVE_HALF_WIDTH_M = 0.013   # [m] the V-groove fingertip reaches +-13 mm across the groove (capture 5.9 mm at 45 deg)
 
 
 def engine_version() -> str:
@@ -76,6 +81,9 @@ class PhysicsParams:
         ccd_tolerance: convex collision tolerance [m] (cylinder-box, mesh-box are convex-convex).
         robot_timeconst: solref time constant [s] of the weld that makes the tool follow the
             robot's pose (its stiffness is the robot's + gripper's compliance).
+        pad_solimp: solimp (dmin, dmax, width [m]) of pad contacts (the silicone pad's give).
+        fingertip: "vgroove" (V-groove fingertips) or "flat" (the 2F-85's flat pads); docs/scene.md.
+        groove_flank_deg: angle of the V-groove's flank normals from the closing axis [deg].
     """
 
     timestep: float = 1e-3
@@ -85,10 +93,13 @@ class PhysicsParams:
     friction_hole: float = 0.2
     friction_pad: float = 1.0
     pad_timeconst: float = 0.004
+    pad_solimp: tuple = (0.95, 0.99, 0.0005)
     impratio: float = 10.0
     noslip_iterations: int = 8
     ccd_tolerance: float = 1e-10
     robot_timeconst: float = 0.002
+    fingertip: str = "vgroove"
+    groove_flank_deg: float = 45.0
 
 
 # --------------------------------------------------------------------------- MJCF
@@ -189,14 +200,50 @@ def _peg_body(name: str, T: np.ndarray, d_peg: float, layout: PegLayout, joint: 
             f'<site name="{name}_tip" size="0.001"/></body>')
 
 
-def _tool_body(layout: PegLayout) -> str:
-    """Mocap target at ft_frame, flange, compliant tool with the F/T site, gripper, two fingers (two pads each)."""
+def _vgroove_pads(side: str, sgn: float, params: "PhysicsParams") -> str:
+    """The V-groove fingertip of one finger: per pad height two flank boxes whose faces form a
+    groove along the tool z axis (opening angle ``180 - 2 * groove_flank_deg``).
+
+    Finger body frame: the former flat pad face is the plane x = 0, the peg lies towards -sgn x.
+    The groove's apex line lies ``a = r / cos(alpha) - r`` behind that plane (r the nominal 10 mm
+    peg radius, alpha the flank normal's angle from the closing axis), so a nominal peg touches
+    both flanks with the finger where a flat pad would touch it. Each flank's face passes through
+    the apex line; its normal points into the groove: (-sgn cos(alpha), -sy sin(alpha), 0).
+    """
+    al = math.radians(params.groove_flank_deg)
+    r = PEG_RADIUS_NOMINAL_M
+    a = r / math.cos(al) - r
+    apex = np.array([sgn * a, 0.0, 0.0])
+    t = 0.002                                  # half thickness of a flank box [m]
+    L = GROOVE_HALF_WIDTH_M / math.cos(al)     # flank length from the apex: reaches y = +-GROOVE_HALF_WIDTH_M
+    out = []
+    for j, z in enumerate((FT_TO_EE_M - 0.008, FT_TO_EE_M + 0.010)):
+        for k, sy in enumerate((1.0, -1.0)):
+            n = np.array([-sgn * math.cos(al), -sy * math.sin(al), 0.0])
+            u = np.array([-n[1], n[0], 0.0])
+            if u[1] * sy < 0.0:
+                u = -u
+            R = np.column_stack([n, u, np.cross(n, u)])
+            if np.linalg.det(R) < 0.0:
+                R[:, 2] = -R[:, 2]
+            c = apex + u * (0.5 * L - 0.0005) - n * t + np.array([0.0, 0.0, z])
+            out.append(_box(f"pad_{side}{j}{'ab'[k]}", c, R, (t, 0.5 * L + 0.0005, 0.006), "pad"))
+    return "".join(out)
+
+
+def _tool_body(layout: PegLayout, params: "PhysicsParams" = None) -> str:
+    """Mocap target at ft_frame, flange, compliant tool with the F/T site, gripper, two fingers
+    (two pad heights each: flat pads or V-groove fingertips, ``params.fingertip``)."""
+    params = params or PhysicsParams()
     pads = []
     for side, sgn in (("l", -1.0), ("r", 1.0)):
-        # finger joint q in [0, stroke]: pad inner face at x = sgn * (0.0425 - q); two pads along the peg
-        pad_geoms = "".join(
-            f'<geom name="pad_{side}{j}" class="pad" type="box" size="0.004 0.011 0.006" '
-            f'pos="{sgn * 0.004:.6g} 0 {z:.6g}"/>' for j, z in enumerate((FT_TO_EE_M - 0.008, FT_TO_EE_M + 0.010)))
+        # finger joint q in [0, stroke]: (flat) pad inner face at x = sgn * (0.0425 - q)
+        if params.fingertip == "vgroove":
+            pad_geoms = _vgroove_pads(side, sgn, params)
+        else:
+            pad_geoms = "".join(
+                f'<geom name="pad_{side}{j}" class="pad" type="box" size="0.004 0.011 0.006" '
+                f'pos="{sgn * 0.004:.6g} 0 {z:.6g}"/>' for j, z in enumerate((FT_TO_EE_M - 0.008, FT_TO_EE_M + 0.010)))
         pads.append(f'<body name="finger_{side}" pos="{sgn * FINGER_STROKE_M:.6g} 0 0" gravcomp="1">'
                     f'<joint name="finger_{side}" type="slide" axis="{-sgn:.0f} 0 0" range="0 {FINGER_STROKE_M}" '
                     f'damping="{FINGER_DAMPING:.6g}" armature="0.05"/>'
@@ -267,7 +314,7 @@ def build_mjcf(layout: PegLayout, d_holes: Sequence[float], d_pegs: Sequence[flo
  <default class="rack"><geom friction="{p.friction_hole:.6g} 0.005 0.0001" rgba="0.5 0.4 0.3 1"/></default>
  <default class="peg"><geom conaffinity="3" friction="{p.friction_hole:.6g} 0.005 0.0001" rgba="0.8 0.8 0.2 1"/></default>
  <default class="pad"><geom friction="{p.friction_pad:.6g} 0.01 0.0001" condim="4" contype="2" conaffinity="1" solref="{p.pad_timeconst:.6g} 1"
-   solimp="0.95 0.99 0.0005 0.5 2" priority="1" mass="0.02" rgba="0.2 0.2 0.2 1"/></default>
+   solimp="{_fmt(p.pad_solimp)} 0.5 2" priority="1" mass="0.02" rgba="0.2 0.2 0.2 1"/></default>
  <default class="tool"><geom contype="0" conaffinity="0" rgba="0.3 0.3 0.3 1"/></default>
 </default>
 <asset>{"".join(meshes)}</asset>
@@ -276,11 +323,11 @@ def build_mjcf(layout: PegLayout, d_holes: Sequence[float], d_pegs: Sequence[flo
  <body name="bar" pos="{_fmt(Tb[:3, 3])}" quat="{_fmt(_quat(Tb[:3, :3]))}">{"".join(bar_geoms)}</body>
  <body name="rack" pos="{_fmt(Tr[:3, 3])}" quat="{_fmt(_quat(Tr[:3, :3]))}">{"".join(rack_geoms)}</body>
  {"".join(pegs)}
- {_tool_body(layout)}
+ {_tool_body(layout, p)}
 </worldbody>
 <actuator>
- <motor name="finger_l" joint="finger_l" ctrlrange="{-GRIP_FORCE_N} {GRIP_FORCE_N}"/>
- <motor name="finger_r" joint="finger_r" ctrlrange="{-GRIP_FORCE_N} {GRIP_FORCE_N}"/>
+ <velocity name="finger_l" joint="finger_l" kv="{FINGER_SERVO_KV}" ctrlrange="{-FINGER_SPEED_M_S} {FINGER_SPEED_M_S}" forcelimited="true" forcerange="{-GRIP_FORCE_N} {GRIP_FORCE_N}"/>
+ <velocity name="finger_r" joint="finger_r" kv="{FINGER_SERVO_KV}" ctrlrange="{-FINGER_SPEED_M_S} {FINGER_SPEED_M_S}" forcelimited="true" forcerange="{-GRIP_FORCE_N} {GRIP_FORCE_N}"/>
 </actuator>
 <equality><joint name="finger_mimic" joint1="finger_r" joint2="finger_l" polycoef="0 1 0 0 0" solref="0.002 1"/>
 <weld name="robot" body1="flange" body2="tool_target" solref="{p.robot_timeconst:.6g} 1" solimp="0.99 0.999 0.001 0.5 2"/></equality>
@@ -323,8 +370,9 @@ class MujocoWorld:
         cj = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"comply_{a}") for a in "xyz"]
         self._comply_q = [int(m.jnt_qposadr[j]) for j in cj]
         self._comply_v = [int(m.jnt_dofadr[j]) for j in cj]
-        self._pad_l = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"pad_l{j}") for j in (0, 1)}
-        self._pad_r = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"pad_r{j}") for j in (0, 1)}
+        sfx = [f"{j}{k}" for j in (0, 1) for k in "ab"] if params.fingertip == "vgroove" else ["0", "1"]
+        self._pad_l = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"pad_l{x}") for x in sfx}
+        self._pad_r = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"pad_r{x}") for x in sfx}
         self._peg_of_body = {int(b): i for i, b in enumerate(self.peg_body) if b >= 0}
         self._geom_body = np.asarray(m.geom_bodyid)
         self._bar = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "bar")
@@ -364,8 +412,8 @@ class MujocoWorld:
         self.data.mocap_quat[self._mocap] = quat
 
     def set_grip(self, closed: bool) -> None:
-        """Fingers pushed closed (``GRIP_FORCE_N`` each) or open."""
-        self.data.ctrl[:] = GRIP_FORCE_N if closed else -GRIP_FORCE_N
+        """Fingers closing (``FINGER_SPEED_M_S``, then pushing with ``GRIP_FORCE_N`` each) or opening."""
+        self.data.ctrl[:] = FINGER_SPEED_M_S if closed else -FINGER_SPEED_M_S
 
     def step(self, n: int = 1) -> None:
         """``n`` engine steps."""
