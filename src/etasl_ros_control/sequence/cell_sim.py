@@ -7,7 +7,7 @@ contact wrench, camera) and the gripper (open/closed, a fixed action time).
 :class:`~etasl_ros_control.solver.TaskSolver` and counts what happened to the
 command: solver failures and relaxations, saturation events, and the executed
 motion's limit exceedances. The hand-written peg task's run
-(:mod:`.offline`) and a generated CAD task's run (:mod:`etasl_ros_control.cad.sim_run`)
+(:mod:`.offline`) and a generated CAD task's run (:mod:`etasl_ros_control.cad.runs.sim_run`)
 both drive it. Time is simulated time [s].
 """
 from __future__ import annotations
