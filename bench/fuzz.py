@@ -19,8 +19,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -83,15 +85,26 @@ def run_harness(name: str, seconds: int, timeout_s: int, keep: int) -> dict:
     t0 = time.monotonic()
     cmd = [sys.executable, __file__, "--child", name, "--seconds", str(seconds), "--timeout-s", str(timeout_s),
            "--corpus", str(corpus), "--artifacts", str(artifacts), "--max-len", str(max_len)]
-    proc = subprocess.run(cmd, capture_output=True, text=True, errors="replace",
-                          timeout=seconds + 300, env=fuzz_targets.env_for_children())
+    # its own session: a child stuck where libFuzzer's alarm cannot reach (native code, or a forked helper of
+    # the parser) is killed with everything it started, counted as a hang, and the next harness still runs
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, errors="replace",
+                            env=fuzz_targets.env_for_children(), start_new_session=True)
+    try:
+        log, _ = proc.communicate(timeout=seconds + 300)
+        stuck = None
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        log, _ = proc.communicate()
+        stuck = (f"child still running {seconds + 300} s after its start: an input hung beyond libFuzzer's "
+                 f"-timeout (native code or a forked helper); the input is not known")
     wall = time.monotonic() - t0
-    log = proc.stdout + proc.stderr
     execs = _stat(log, "number_of_executed_units") or _last_count(log)
     arts = sorted(artifacts.iterdir())
     crashes = [a for a in arts if a.name.startswith(("crash-", "oom-", "leak-"))]
     hangs = [a for a in arts if a.name.startswith(("timeout-", "slow-unit-"))]
-    if proc.returncode != 0 and not arts:
+    if stuck:
+        hangs.append(stuck)
+    elif proc.returncode != 0 and not arts:
         crashes = ["child exited %d: %s" % (proc.returncode, log.strip().splitlines()[-1:] or "")]
     # keep the smallest new inputs (new coverage) and every artifact, so make test replays them
     dest = fuzz_targets.CORPUS / name
