@@ -1271,6 +1271,8 @@ def main(argv=None) -> int:
     if a.link_side is not None:
         print(json.dumps(link_side(json.loads(a.link_side))), flush=True)
         return 0
+    from _workspace import require_workspace
+    require_workspace("bench/faults.py")
     only = [n for n in a.only.split(",") if n]
     skip = set(n for n in a.skip.split(",") if n)
     if a.pairs:

@@ -139,6 +139,24 @@ def _version(dist: str) -> str:
         return "?"
 
 
+def _cell(v, width: int) -> str:
+    """A table cell: a figure that was not measured prints as '-', never as 0."""
+    return f"{v:{width}.0f}" if isinstance(v, (int, float)) else f"{'-':>{width}s}"
+
+
+def _old_rows(path: str) -> list[dict]:
+    """--merge: the harness rows of an earlier result file; a damaged file is named and its rows dropped (the new
+    rows are still written)."""
+    try:
+        rows = json.loads(Path(path).read_text()).get("harnesses")
+        if not isinstance(rows, list) or not all(isinstance(r, dict) for r in rows):
+            raise ValueError("'harnesses' is not a list of objects")
+        return rows
+    except (OSError, ValueError, AttributeError) as e:
+        print(f"bench/fuzz.py: --merge: {path} is damaged ({e}); writing only this run's harnesses", file=sys.stderr)
+        return []
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seconds", type=int, default=120, help="fuzzing time per harness [s] (default 120)")
@@ -173,13 +191,13 @@ def main(argv: list[str] | None = None) -> int:
     for n in names:
         r = run_harness(n, a.seconds, a.timeout_s, a.keep)
         rows.append(r)
-        print(f"{n:18s} {r['seconds']:6.0f} {r['execs'] or 0:9d} {r['execs_per_s'] or 0:8.0f} {r['crashes']:5d} "
-              f"{r['hangs']:4d} {r['peak_rss_mb'] or 0:6d}", flush=True)
+        print(f"{n:18s} {r['seconds']:6.0f} {_cell(r['execs'], 9)} {_cell(r['execs_per_s'], 8)} {r['crashes']:5d} "
+              f"{r['hangs']:4d} {_cell(r['peak_rss_mb'], 6)}", flush=True)
         for ln in r.get("log_tail", []):
             print("    " + ln)
     if a.merge and Path(a.out).exists():
         new = {r["name"] for r in rows}
-        old = json.loads(Path(a.out).read_text()).get("harnesses") or []
+        old = _old_rows(a.out)
         order = list(fuzz_targets.HARNESSES)
         rows = sorted([r for r in old if r.get("name") not in new] + rows,
                       key=lambda r: order.index(r["name"]) if r.get("name") in order else len(order))

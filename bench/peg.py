@@ -173,6 +173,9 @@ def main() -> None:
                          "written to results/bench-peg-load.json only")
     a = ap.parse_args()
     sets = a.sets.split(",")
+    if a.rt_compare or a.load or a.harness == "launch":
+        from _workspace import require_workspace
+        require_workspace("bench/peg.py")
     if a.rt_compare:
         return rt_compare(sets, a.seeds, a.hardware)
     if a.load:

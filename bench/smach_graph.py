@@ -16,10 +16,10 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-try:  # the sourced workspace provides the package with its generated messages (the gripper states need them)
-    import etasl_ros_control.msg  # noqa: F401
-except ImportError:
-    sys.exit("bench/smach_graph.py: source the workspace first (source .ws/devel/setup.bash)")
+sys.path.insert(0, str(REPO / "bench"))
+from _workspace import require_workspace  # noqa: E402
+
+require_workspace("bench/smach_graph.py")   # the gripper states need the generated messages
 
 from etasl_ros_control.sequence.graph import machine_structure, render, to_dot  # noqa: E402
 from etasl_ros_control.sequence.peg import PegProgress, PegSequenceConfig, build_peg_machine  # noqa: E402

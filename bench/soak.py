@@ -51,6 +51,7 @@ ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
 sys.path.insert(0, os.path.join(ROOT, "src"))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
+from _workspace import require_workspace  # noqa: E402
 from etasl_ros_control.jsonfile import write_json  # noqa: E402
 
 PER_RUN_NODES = ("/peg_sequence", "/run_report")
@@ -472,16 +473,6 @@ def summarise(rows: list, sampler: Sampler, warm_t, wall_s: float, tmp: str, rep
     }
 
 
-def _package_on_path() -> bool:
-    """roslaunch can find etasl_ros_control (the workspace is sourced)."""
-    import rospkg
-    try:
-        rospkg.RosPack().get_path("etasl_ros_control")
-    except rospkg.ResourceNotFound:
-        return False
-    return shutil.which("roslaunch") is not None
-
-
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--minutes", type=float, required=True, help="soak length (a run started is finished)")
@@ -495,8 +486,7 @@ def main(argv=None) -> None:
     a = ap.parse_args(argv)
     if a.minutes <= 0 or a.load < 0 or a.sample_s <= 0:
         ap.error("--minutes and --sample-s must be > 0, --load >= 0")
-    if not _package_on_path():
-        ap.error("the workspace is not sourced: run `source .ws/devel/setup.bash` first (make ws builds it)")
+    require_workspace("bench/soak.py")
     # SIGTERM (kill, a CI timeout) ends the soak like Ctrl-C: the finally in soak() shuts the stack down
     # (a killed soak left its whole launch running at 250 Hz beside the next one)
     signal.signal(signal.SIGTERM, lambda signum, frame: sys.exit(128 + signum))

@@ -154,3 +154,26 @@ def test_controller_io_parameters_are_checked(key, value, match):
     with pytest.raises(EtaslError, match=match):
         ctrl.init(IntegratorHW(joints), {"task_specification": "x.py", key: value},
                   ControllerEnv(limits=fuzz_targets._kr6_limits(), robot_description=urdf))
+
+
+def test_step_read_child_times_out_and_the_server_keeps_serving():
+    """A read that overruns its timeout ends as a CadImportError (the child dies of its own timer); the server
+    answers the next request; a killed server is restarted on the next request; close() stops it."""
+    from fuzz_targets import REPO
+    from etasl_ros_control.cad.readers.occ_child import OccChild
+    from etasl_ros_control.exceptions import CadImportError
+    hinge = str(REPO / "config" / "cad" / "hinge.step")
+    reader = OccChild()
+    try:
+        n = len(reader.read(hinge).components)
+        assert n == 2
+        with pytest.raises(CadImportError, match=r"did not finish reading it within 0.001 s"):
+            reader.read(hinge, timeout_s=0.001)
+        assert len(reader.read(hinge).components) == n
+        reader._proc.kill()
+        reader._proc.wait()
+        assert len(reader.read(hinge).components) == n
+    finally:
+        proc = reader._proc
+        reader.close()
+    assert proc.poll() is not None

@@ -106,22 +106,23 @@ def fifo_for_process(priority: int, worker_tid: int | None, all_threads: bool = 
     me = threading.get_native_id()
     others = max(1, priority - 10) if all_threads else 0
     w_prio = max(1, priority - 5) if all_threads else 0
-    errors = []
-    for name in os.listdir("/proc/self/task"):
-        tid = int(name)
+    errors, rest = [], []
+    for tid in [int(n) for n in os.listdir("/proc/self/task")]:
         want = priority if tid == me else (w_prio if tid == worker_tid else others)
+        if tid not in (me, worker_tid):
+            rest.append(tid)
         if want <= 0:
             continue
         try:
             set_thread_fifo(want, 0 if tid == me else tid)
-        except ProcessLookupError:
-            pass
+        except ProcessLookupError:      # the thread ended meanwhile: nothing to set or to report
+            if tid in rest:
+                rest.remove(tid)
         except OSError as e:
             errors.append(f"{tid}: {e}")
     pol = {"control_loop": policy_entry(0, priority)}
     if worker_tid is not None:
         pol["outbox"] = policy_entry(worker_tid, w_prio)
-    rest = [int(n) for n in os.listdir("/proc/self/task") if int(n) not in (me, worker_tid)]
     entries = [policy_entry(t, others) for t in rest]
     if entries:
         pol["ros_threads"] = dict(entries[0], ok=all(e["ok"] for e in entries), threads=len(entries))

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
 import re
 from pathlib import Path
 from typing import Any
@@ -33,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from ...exceptions import CadImportError
+from .occ_child import read_in_child
 
 __all__ = ["Feature", "StepPart", "StepComponent", "StepAssembly", "read_step", "check_step_syntax",
            "MAX_COORDINATE_MM", "MM", "feature_in_assembly"]
@@ -535,10 +535,20 @@ def _features(shape, sub_names: dict[Any, str]) -> list[Feature]:
 def read_step(path: str | Path) -> StepAssembly:
     """Read a STEP file's assembly: components (flattened), placements [m], parts' features [m].
 
+    The syntax is checked here; Open CASCADE reads the file in a throw-away child (occ_child: a native crash or a
+    spin ends the child, not the caller, and no read inherits state from an earlier one).
+
     Raises:
-        CadImportError: unreadable, malformed (with the line), no shapes, a part without a solid.
+        CadImportError: unreadable, malformed (with the line), no shapes, a part without a solid, Open CASCADE
+            crashed or overran its time on it.
     """
     path = str(path)
+    _checked_names(path)
+    return read_in_child(path)
+
+
+def _checked_names(path: str) -> dict[str, tuple[int, str]]:
+    """The syntax check of ``path``: product / instance names -> (line, entity), or a CadImportError."""
     try:
         raw = Path(path).read_bytes()
     except OSError as e:
@@ -550,44 +560,12 @@ def read_step(path: str | Path) -> StepAssembly:
         raise CadImportError(path, line, "not a text STEP file (invalid UTF-8: binary data?)") from None
     names: dict[str, tuple[int, str]] = {}
     check_step_syntax(path, text, names)
-    crashed = _occ_crash(path)
-    if crashed:
-        raise CadImportError(path, None, crashed)
-    return _read_occ(path, names)
+    return names
 
 
-#: how long one Open CASCADE read may take in the probe child [s]
-OCC_READ_TIMEOUT_S = 120.0
-
-
-def _occ_crash(path: str) -> str | None:
-    """Read ``path`` once in a forked child first: Open CASCADE dies on some malformed files (a segmentation
-    fault on an entity reference of the wrong type, found by bench/fuzz.py), and a native crash must end the
-    child, not the node or CLI reading the file. Returns the reason when the child did not finish, else None
-    (Python-level errors are left to the read in this process, which names them)."""
-    import multiprocessing
-    child = multiprocessing.get_context("fork").Process(target=_occ_probe, args=(path,), daemon=True)
-    child.start()
-    child.join(OCC_READ_TIMEOUT_S)
-    if child.is_alive():
-        child.kill()
-        child.join()
-        return f"Open CASCADE did not finish reading it within {OCC_READ_TIMEOUT_S:.0f} s"
-    if child.exitcode is not None and child.exitcode < 0:
-        return (f"Open CASCADE crashed reading it (signal {-child.exitcode}): a malformed entity or an entity "
-                "reference of the wrong type; re-export the file from the CAD tool")
-    return None
-
-
-def _occ_probe(path: str) -> None:
-    import signal
-    for sig in (signal.SIGSEGV, signal.SIGBUS, signal.SIGILL, signal.SIGFPE, signal.SIGABRT):
-        signal.signal(sig, signal.SIG_DFL)     # die of it: no inherited crash handler may act for the parent
-    try:
-        _read_occ(path, {})
-    except BaseException:  # noqa: BLE001 - only a native crash matters here; the parent reports the rest
-        pass
-    os._exit(0)            # no atexit handlers or flushed buffers of the parent in the child
+def _read_checked(path: str) -> StepAssembly:
+    """The whole read in this process (occ_child's child calls it)."""
+    return _read_occ(path, _checked_names(path))
 
 
 def _read_occ(path: str, names: dict[str, tuple[int, str]]) -> StepAssembly:
